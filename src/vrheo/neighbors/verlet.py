@@ -1,0 +1,303 @@
+"""Verlet (neighbour) lists with a skin, built from a cell list.
+
+Full lists in CSR form: particle ``i`` sees every ``j`` with
+``|r_ij| < r_cut + skin`` at build time, in a deterministic order (stencil
+cells in fixed order, particles by index). Kernels that gather over these
+lists write only to particle ``i``, so results do not depend on the thread
+count. The list stays valid while no particle has moved more than
+``skin / 2`` since the build.
+
+Lees-Edwards boxes pass ``le_offset`` (the x shift of the image above the top
+y face); it is zero for a plain periodic box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .cell_list import CellList, stencil_range
+
+
+@njit(inline="always", cache=True)
+def minimum_image(xi, yi, zi, xj, yj, zj, L, dim, le_offset):
+    """Minimum-image r_ij = r_i - r_j (exactly antisymmetric in i, j).
+
+    Positions must lie in the box. With a Lees-Edwards offset, crossing the
+    y face shifts x by the offset. Returns (dx, dy, dz, crossing) where
+    crossing is -1, 0 or +1: +1 when r_j's image was taken from the periodic
+    image above (y_j + L_y, shifted by +offset in x), -1 from below.
+    """
+    Lx = L[0]
+    Ly = L[1]
+    dy = yi - yj
+    cross = 0
+    if dy > 0.5 * Ly:
+        dy -= Ly
+        cross = 1
+    elif dy < -0.5 * Ly:
+        dy += Ly
+        cross = -1
+    dx = xi - xj
+    if cross != 0 and le_offset != 0.0:
+        dx -= cross * le_offset
+        dx -= Lx * np.floor(dx / Lx + 0.5)
+    elif dx > 0.5 * Lx:
+        dx -= Lx
+    elif dx < -0.5 * Lx:
+        dx += Lx
+    dz = 0.0
+    if dim == 3:
+        Lz = L[2]
+        dz = zi - zj
+        if dz > 0.5 * Lz:
+            dz -= Lz
+        elif dz < -0.5 * Lz:
+            dz += Lz
+    return dx, dy, dz, cross
+
+
+@njit(parallel=True, cache=True)
+def count_neighbors(
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts
+):
+    """counts[i] = number of j != i within sqrt(rc2) (parallel over i)."""
+    n = pos.shape[0]
+    for i in prange(n):
+        counts[i] = _scan(
+            i,
+            pos,
+            L,
+            dim,
+            le_offset,
+            nc,
+            reach,
+            cell_start,
+            cell_particles,
+            rc2,
+            counts,
+            0,
+            False,
+        )
+
+
+@njit(parallel=True, cache=True)
+def fill_neighbors(
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start, idx
+):
+    """Write the neighbours of i into idx[start[i]:start[i+1]]."""
+    n = pos.shape[0]
+    for i in prange(n):
+        _scan(
+            i,
+            pos,
+            L,
+            dim,
+            le_offset,
+            nc,
+            reach,
+            cell_start,
+            cell_particles,
+            rc2,
+            idx,
+            start[i],
+            True,
+        )
+
+
+@njit(inline="always", cache=True)
+def _scan(
+    i,
+    pos,
+    L,
+    dim,
+    le_offset,
+    nc,
+    reach,
+    cell_start,
+    cell_particles,
+    rc2,
+    out,
+    offset,
+    write,
+):
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    cx = min(np.int64(xi / L[0] * nc[0]), nc[0] - 1)
+    cy = min(np.int64(yi / L[1] * nc[1]), nc[1] - 1)
+    cz = 0
+    if dim == 3:
+        cz = min(np.int64(zi / L[2] * nc[2]), nc[2] - 1)
+    ox, nx = stencil_range(nc[0], reach)
+    oy, ny = stencil_range(nc[1], reach)
+    oz, nz = stencil_range(nc[2], reach) if dim == 3 else (0, 1)
+    # With a Lees-Edwards offset the x-neighbours of a cell across the y face
+    # are shifted: scan the whole x row there (simple and rare).
+    le = le_offset != 0.0
+    count = 0
+    for a in range(nz):
+        zc = (cz + oz + a) % nc[2]
+        for b in range(ny):
+            yraw = cy + oy + b
+            yc = yraw % nc[1]
+            crosses = le and (yraw < 0 or yraw >= nc[1])
+            xs = nx
+            x0 = ox
+            if crosses:
+                xs = nc[0]
+                x0 = 0
+            for c in range(xs):
+                xc = (cx + x0 + c) % nc[0] if not crosses else c
+                cell = (zc * nc[1] + yc) * nc[0] + xc
+                for s in range(cell_start[cell], cell_start[cell + 1]):
+                    j = cell_particles[s]
+                    if j == i:
+                        continue
+                    dx, dy, dz, cr = minimum_image(
+                        xi,
+                        yi,
+                        zi,
+                        pos[j, 0],
+                        pos[j, 1],
+                        pos[j, 2],
+                        L,
+                        dim,
+                        le_offset,
+                    )
+                    if dx * dx + dy * dy + dz * dz < rc2:
+                        if write:
+                            out[offset + count] = j
+                        count += 1
+    return count
+
+
+@njit(cache=True)
+def max_displacement_sq(pos, pos_ref, L, dim):
+    """max_i |r_i - r_i^ref|^2 with periodic folding (serial, deterministic)."""
+    best = 0.0
+    for i in range(pos.shape[0]):
+        s = 0.0
+        for k in range(dim):
+            d = pos[i, k] - pos_ref[i, k]
+            if d > 0.5 * L[k]:
+                d -= L[k]
+            elif d < -0.5 * L[k]:
+                d += L[k]
+            s += d * d
+        if s > best:
+            best = s
+    return best
+
+
+class NeighborList:
+    """Full Verlet list with a skin over a periodic (or Lees-Edwards) box.
+
+    Args:
+        L: (3,) box lengths. dim: 2 or 3. r_cut: interaction cutoff (the
+            kernel support h). skin: extra list radius; the list is rebuilt
+            when a particle has moved more than skin/2.
+        n: number of particles. capacity: initial neighbour capacity per
+            particle (grown automatically on overflow).
+    """
+
+    def __init__(
+        self,
+        L: np.ndarray,
+        dim: int,
+        r_cut: float,
+        skin: float,
+        n: int,
+        capacity: int = 64,
+    ) -> None:
+        self.L = np.asarray(L, dtype=np.float64)
+        self.dim = dim
+        self.r_cut = float(r_cut)
+        self.skin = float(skin)
+        self.r_list = self.r_cut + self.skin
+        # half-width cells for the list build: fewer candidates per particle
+        self.cells = CellList(self.L, dim, self.r_list, n, reach=2)
+        self.sort_cells = CellList(self.L, dim, self.r_list, n, reach=1)
+        self.counts = np.zeros(n, dtype=np.int64)
+        self.start = np.zeros(n + 1, dtype=np.int64)
+        self.idx = np.zeros(max(1, n * capacity), dtype=np.int32)
+        self.pos_ref = np.zeros((n, 3))
+        self.n_builds = 0
+        self.n_reallocations = 0
+
+    def needs_rebuild(self, pos: np.ndarray) -> bool:
+        """True when some particle moved more than skin/2 since the build."""
+        if self.n_builds == 0:
+            return True
+        d2 = max_displacement_sq(pos, self.pos_ref, self.L, self.dim)
+        return d2 > 0.25 * self.skin * self.skin
+
+    def cell_order(self, pos: np.ndarray) -> np.ndarray:
+        """Permutation that sorts particles by cell (for memory locality)."""
+        self.sort_cells.build(pos)
+        return self.sort_cells.cell_particles.copy()
+
+    def build(self, pos: np.ndarray, le_offset: float = 0.0) -> None:
+        """Rebuild the list for positions ``pos`` (N,3)."""
+        n = pos.shape[0]
+        if self.counts.shape[0] != n:
+            self.counts = np.zeros(n, dtype=np.int64)
+            self.start = np.zeros(n + 1, dtype=np.int64)
+        self.cells.build(pos)
+        c = self.cells
+        rc2 = self.r_list * self.r_list
+        count_neighbors(
+            pos,
+            self.L,
+            self.dim,
+            le_offset,
+            c.nc,
+            c.reach,
+            c.cell_start,
+            c.cell_particles,
+            rc2,
+            self.counts,
+        )
+        self.start[0] = 0
+        np.cumsum(self.counts, out=self.start[1:])
+        total = int(self.start[-1])
+        if total > self.idx.shape[0]:
+            # overflow: reallocate with 20% headroom and refill
+            self.idx = np.zeros(int(total * 1.2) + 1, dtype=np.int32)
+            self.n_reallocations += 1
+        fill_neighbors(
+            pos,
+            self.L,
+            self.dim,
+            le_offset,
+            c.nc,
+            c.reach,
+            c.cell_start,
+            c.cell_particles,
+            rc2,
+            self.start,
+            self.idx,
+        )
+        self.pos_ref = pos.copy()
+        self.n_builds += 1
+
+    def pairs(self) -> np.ndarray:
+        """All listed (i, j) with i < j, sorted; for tests and analysis."""
+        i = np.repeat(np.arange(self.counts.shape[0]), self.counts)
+        j = self.idx[: self.start[-1]].astype(np.int64)
+        keep = i < j
+        p = np.stack([i[keep], j[keep]], axis=1)
+        return p[np.lexsort((p[:, 1], p[:, 0]))]
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held by the list and its cell list."""
+        return int(
+            self.idx.nbytes
+            + self.start.nbytes
+            + self.counts.nbytes
+            + self.pos_ref.nbytes
+            + self.cells.cell_of.nbytes
+            + self.cells.cell_particles.nbytes
+            + self.cells.cell_start.nbytes
+        )

@@ -1,0 +1,266 @@
+"""SDPD density and pair forces: the one place for each pair-force formula.
+
+physics.md sections 2 and 4. For a pair at ``r_ij = r_i - r_j`` (minimum
+image), ``e_ij = r_ij/r``, ``v_ij = v_i - v_j``, with ``F_ij = -W'(r)/r``
+(Lucy) and ``P_i = p_i / d_i^2``:
+
+.. math::
+    f^C_{ij} = (P_i + P_j) F_{ij} r_{ij}
+
+    f^D_{ij} = -\\frac{F_{ij}}{d_i d_j}[a\\,v_{ij} + b\\,(e_{ij}\\cdot v_{ij}) e_{ij}]
+
+    f^R_{ij} = \\sqrt{\\frac{2k_BT F_{ij}}{d_i d_j}}
+        [\\sqrt{a+b}\\,P_\\parallel + \\sqrt a\\,P_\\perp]\\frac{\\xi_{ij}}{\\sqrt{\\Delta t}}
+
+The recommended fluid (physics.md 4.5) is ``a = 0``, ``b = 2(D+2) eta``:
+central forces, angular momentum conserved, one random number per pair.
+Any ``(a, b)`` with ``a >= 0`` is one parameter change away: the ``a`` term
+(non-central) draws ``D`` numbers per pair.
+
+``sdpd_pair_central`` and ``sdpd_pair_perp`` are used by the force driver
+here and by the stress drivers in ``vrheo.measure``, so the integrator and the
+stress can never disagree.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from ..neighbors.verlet import minimum_image
+from ..rng import hash_pair, noise_from_hash
+from ..smoothing.lucy import lucy_f, lucy_w_clipped
+from .eos import tait_pressure
+
+
+@njit(inline="always", cache=True)
+def sdpd_pair_central(r, rdotv, P_i, P_j, d_i, d_j, inv_h, f0, c_par, sig_par, xi):
+    """Central pair-force scalars: ``f_ij = (s_C + s_D + s_R) r_ij``.
+
+    Args:
+        r: pair distance (< h). rdotv: r_ij . v_ij.
+        P_i, P_j: p/d^2 of each particle. d_i, d_j: number densities.
+        inv_h, f0: 1/h and 12 w_D / h^(D+2) (Lucy prefactor of F).
+        c_par: a + b, the friction along e_ij.
+        sig_par: sqrt(2 kT (a+b) / dt), the noise amplitude along e_ij.
+        xi: unit-variance random number of the pair (same for i and j).
+
+    Returns:
+        (s_C, s_D, s_R): conservative, dissipative and random parts.
+    """
+    F = lucy_f(r, inv_h, f0)
+    g = F / (d_i * d_j)
+    s_C = (P_i + P_j) * F
+    s_D = -c_par * g * rdotv / (r * r)
+    s_R = sig_par * math.sqrt(g) * xi / r
+    return s_C, s_D, s_R
+
+
+@njit(inline="always", cache=True)
+def sdpd_pair_perp(
+    r, ex, ey, ez, dvx, dvy, dvz, d_i, d_j, inv_h, f0, a, sig_perp, x1, x2, x3
+):
+    """Non-central ``a`` term: ``-a g P_perp v_ij + sig_perp sqrt(g) P_perp xi``.
+
+    ``(x1, x2, x3)`` is the pair's random vector, already multiplied by the
+    antisymmetry sign. Returns the dissipative and random force vectors
+    ``(fDx, fDy, fDz, fRx, fRy, fRz)``.
+    """
+    F = lucy_f(r, inv_h, f0)
+    g = F / (d_i * d_j)
+    ev = ex * dvx + ey * dvy + ez * dvz
+    ex_ = ex * x1 + ey * x2 + ez * x3
+    cD = -a * g
+    cR = sig_perp * math.sqrt(g)
+    return (
+        cD * (dvx - ev * ex),
+        cD * (dvy - ev * ey),
+        cD * (dvz - ev * ez),
+        cR * (x1 - ex_ * ex),
+        cR * (x2 - ex_ * ey),
+        cR * (x3 - ex_ * ez),
+    )
+
+
+@njit(inline="always", cache=True)
+def pair_random_vector(key, ti, tj, kind, dim):
+    """Random vector for the a-term, antisymmetric under i <-> j."""
+    s = 1.0 if ti < tj else -1.0
+    x1 = s * noise_from_hash(hash_pair(key, ti, tj, 1), kind)
+    x2 = s * noise_from_hash(hash_pair(key, ti, tj, 2), kind)
+    x3 = 0.0
+    if dim == 3:
+        x3 = s * noise_from_hash(hash_pair(key, ti, tj, 3), kind)
+    return x1, x2, x3
+
+
+@njit(parallel=True, cache=True)
+def compute_density(
+    pos,
+    mass,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    h2,
+    inv_h,
+    w0,
+    inv_rho0,
+    B,
+    pb,
+    rho_min,
+    rho_max,
+    d,
+    p,
+    P,
+):
+    """Number density by summation (self term included), Tait pressure.
+
+    Writes ``d`` [1/length^D], ``p`` [stress] and ``P = p/d^2``. Returns the
+    number of particles whose mass density is not finite or outside
+    ``[rho_min, rho_max]`` (an instability guard; integer, so deterministic).
+    """
+    n = pos.shape[0]
+    bad = 0
+    for i in prange(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        s = w0
+        for k in range(start[i], start[i + 1]):
+            j = idx[k]
+            dx, dy, dz, cr = minimum_image(
+                xi, yi, zi, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
+            )
+            # branch-free: lucy_w_clipped is 0 beyond the support, which
+            # avoids a mispredicted branch on every candidate pair
+            s += lucy_w_clipped(math.sqrt(dx * dx + dy * dy + dz * dz), inv_h, w0)
+        d[i] = s
+        rho = mass[i] * s
+        pi = tait_pressure(rho, inv_rho0, B, pb)
+        p[i] = pi
+        P[i] = pi / (s * s)
+        if not (rho >= rho_min and rho <= rho_max):
+            bad += 1
+    return bad
+
+
+@njit(parallel=True, cache=True)
+def compute_sdpd_forces(
+    pos,
+    vel,
+    d,
+    P,
+    tag,
+    frozen,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+    force,
+):
+    """SDPD pair forces on every mobile particle (gather over the full list).
+
+    Args:
+        pos, vel: (N,3) positions and the velocities that enter f^D
+            (the predictor of the modified velocity Verlet).
+        d, P: number density and p/d^2 of each particle.
+        tag: stable particle ids (keys of the pair random numbers).
+        frozen: 1 for wall particles (no force computed on them).
+        start, idx: CSR Verlet list.
+        L, dim, le_offset, le_dv: box, dimension, Lees-Edwards x offset and
+            velocity jump (gamma_dot L_y) across the y face, 0 if none.
+        h2, inv_h, f0: h^2, 1/h, Lucy prefactor of F.
+        a, b: dissipative coefficients (physics.md 4.2).
+        sig_par, sig_perp: sqrt(2 kT (a+b)/dt), sqrt(2 kT a/dt).
+        key: step key of the SDPD random stream. noise_kind: rng.NOISE_*.
+        force: (N,3) output [force].
+    """
+    n = pos.shape[0]
+    c_par = a + b
+    use_perp = a > 0.0
+    for i in prange(n):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        if frozen[i] == 0:
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            zi = pos[i, 2]
+            vxi = vel[i, 0]
+            vyi = vel[i, 1]
+            vzi = vel[i, 2]
+            d_i = d[i]
+            P_i = P[i]
+            ti = tag[i]
+            for k in range(start[i], start[i + 1]):
+                j = idx[k]
+                dx, dy, dz, cr = minimum_image(
+                    xi, yi, zi, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
+                )
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
+                    continue
+                r = math.sqrt(r2)
+                dvx = vxi - vel[j, 0] - cr * le_dv
+                dvy = vyi - vel[j, 1]
+                dvz = vzi - vel[j, 2]
+                tj = tag[j]
+                xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind)
+                s_C, s_D, s_R = sdpd_pair_central(
+                    r,
+                    dx * dvx + dy * dvy + dz * dvz,
+                    P_i,
+                    P[j],
+                    d_i,
+                    d[j],
+                    inv_h,
+                    f0,
+                    c_par,
+                    sig_par,
+                    xi_ij,
+                )
+                s = s_C + s_D + s_R
+                fx += s * dx
+                fy += s * dy
+                fz += s * dz
+                if use_perp:
+                    x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
+                    inv_r = 1.0 / r
+                    q = sdpd_pair_perp(
+                        r,
+                        dx * inv_r,
+                        dy * inv_r,
+                        dz * inv_r,
+                        dvx,
+                        dvy,
+                        dvz,
+                        d_i,
+                        d[j],
+                        inv_h,
+                        f0,
+                        a,
+                        sig_perp,
+                        x1,
+                        x2,
+                        x3,
+                    )
+                    fx += q[0] + q[3]
+                    fy += q[1] + q[4]
+                    fz += q[2] + q[5]
+        force[i, 0] = fx
+        force[i, 1] = fy
+        force[i, 2] = fz

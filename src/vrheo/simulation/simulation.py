@@ -1,0 +1,301 @@
+"""The simulation loop.
+
+Per-step order (modified velocity Verlet, physics.md section 6)::
+
+    kick_drift        v <- v + dt/2m f ; v~ <- v + dt/m f ; r <- r + dt v ; wrap
+    box update        (Lees-Edwards offset advances, if any)
+    neighbour list    rebuilt (and particles re-sorted) if some moved > skin/2
+    density           d_i by summation, Tait p_i
+    forces            SDPD pair forces with v~, then external forces (body
+                      forces) in the order the force operations were added
+    final_kick        v <- v + dt/2m f
+    step += 1
+    post-step ops     each operation whose trigger fires, in insertion order
+                      (velocity imposition of the flow boundary condition,
+                      samplers, writers)
+
+Random numbers are keyed on (seed, stream, step, tags), so trajectories are
+bitwise reproducible for a given seed whatever the number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import ConfigError, SimulationUnstable
+from ..integrate.timestep import TimeStepLimits, time_step_limits
+from ..integrate.verlet import final_kick, kick_drift
+from ..neighbors.verlet import NeighborList
+from ..physics.fluid import SDPDFluid
+from ..physics.sdpd import compute_density, compute_sdpd_forces
+from ..rng import STREAM_SDPD, step_key
+from .state import State
+
+
+class Operation(Protocol):
+    """Something the loop calls: ``period`` steps apart, after the step."""
+
+    period: int
+
+    def __call__(self, sim: Simulation) -> None:
+        """Act on the simulation (the step has been completed)."""
+
+
+class ForceOperation(Protocol):
+    """Adds to ``sim.state.force`` after the pair forces (e.g. a body force)."""
+
+    def add_forces(self, sim: Simulation) -> None:
+        """Add this operation's forces in place."""
+
+
+class Simulation:
+    """An SDPD simulation of a state with a fluid.
+
+    Args:
+        state: particles and box.
+        fluid: the SDPD fluid (kernel support, EOS, viscosity, kT).
+        dt: time step; ``None`` picks the recommended step of physics.md 6.
+        seed: seed of the counter-based random numbers (any int >= 0).
+        skin: Verlet-list skin [length]; default 0.1 h (benchmarked best).
+        v_flow: the largest imposed flow speed, used for the dt limits.
+        force_dt: accept a dt above the stability limit.
+        rho_bounds: relative density bounds (rho/rho0) outside which the run
+            stops as unstable.
+    """
+
+    def __init__(
+        self,
+        state: State,
+        fluid: SDPDFluid,
+        dt: float | None = None,
+        seed: int = 0,
+        skin: float | None = None,
+        v_flow: float = 0.0,
+        force_dt: bool = False,
+        rho_bounds: tuple[float, float] = (0.5, 2.0),
+    ) -> None:
+        if fluid.dim != state.dim:
+            raise ConfigError("fluid.dim", fluid.dim, f"the box dimension {state.dim}")
+        if not (isinstance(seed, int | np.integer) and 0 <= seed < 2**63):
+            raise ConfigError("seed", seed, "an integer in [0, 2^63)")
+        L = state.box.lengths
+        for k, Lk in enumerate(L):
+            if Lk <= 2.0 * fluid.h:
+                raise ConfigError(
+                    f"box.lengths[{k}]",
+                    Lk,
+                    f"a box edge > 2h = {2 * fluid.h:g} (the kernel support h must "
+                    "be below half the box)",
+                )
+        self.state = state
+        self.fluid = fluid
+        self.seed = int(seed)
+        self.v_flow = float(v_flow)
+        m_min = float(state.mass.min())
+        self.limits: TimeStepLimits = time_step_limits(
+            fluid.h, fluid.c, fluid.eta, fluid.rho0, fluid.kT, m_min, self.v_flow
+        )
+        if dt is None:
+            dt = self.limits.recommended
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ConfigError("dt", dt, "a time step > 0")
+        if dt > self.limits.stability and not force_dt:
+            raise ConfigError(
+                "dt",
+                dt,
+                f"dt <= {self.limits.stability:.3g}, the stability limit "
+                f"min(0.25 h/(c+v_max), 0.04 rho0 h^2/eta); pass force_dt=True to "
+                "override",
+            )
+        if dt > self.limits.recommended:
+            warnings.warn(
+                f"dt = {dt:g} is above the recommended {self.limits.recommended:.3g} "
+                "(0.1 h/(c+v_max), 0.02 rho0 h^2/eta)",
+                stacklevel=2,
+            )
+        self.dt = float(dt)
+        self.skin = 0.1 * fluid.h if skin is None else float(skin)
+        if self.skin < 0:
+            raise ConfigError("skin", skin, "a skin >= 0")
+        self.rho_bounds = (rho_bounds[0] * fluid.rho0, rho_bounds[1] * fluid.rho0)
+        self.L = state.box.L3
+        self.nlist = NeighborList(self.L, state.dim, fluid.h, self.skin, state.n)
+        self.operations: list[Operation] = []
+        self.force_operations: list[ForceOperation] = []
+        self.reorder_callbacks: list[Callable[[np.ndarray], None]] = []
+        self.le_offset = 0.0
+        self.le_dv = 0.0
+        self.sort_particles = True
+        w0, f0 = fluid.kernel_prefactors()
+        self._w0, self._f0 = w0, f0
+        self._forces_valid = False
+
+    # -- set-up ----------------------------------------------------------------
+    def add(self, op: object) -> None:
+        """Add an operation: a post-step ``Operation`` and/or a ``ForceOperation``."""
+        if hasattr(op, "attach"):
+            op.attach(self)
+        if hasattr(op, "add_forces"):
+            self.force_operations.append(op)  # type: ignore[arg-type]
+        if callable(op) and hasattr(op, "period"):
+            self.operations.append(op)  # type: ignore[arg-type]
+        self._forces_valid = False
+
+    @property
+    def time(self) -> float:
+        """Simulated time."""
+        return self.state.time
+
+    @property
+    def step(self) -> int:
+        """Number of completed steps."""
+        return self.state.step
+
+    # -- the kernels -----------------------------------------------------------
+    def _update_neighbors(self) -> None:
+        st = self.state
+        if not self.nlist.needs_rebuild(st.pos):
+            return
+        if self.sort_particles:
+            order = self.nlist.cell_order(st.pos)
+            st.permute(order)
+            for cb in self.reorder_callbacks:
+                cb(order)
+        self.nlist.build(st.pos, self.le_offset)
+
+    def compute_density(self) -> None:
+        """Density and pressure of every particle (for the current positions)."""
+        st, fl, nl = self.state, self.fluid, self.nlist
+        bad = compute_density(
+            st.pos,
+            st.mass,
+            nl.start,
+            nl.idx,
+            self.L,
+            st.dim,
+            self.le_offset,
+            fl.h * fl.h,
+            1.0 / fl.h,
+            self._w0,
+            1.0 / fl.rho0,
+            fl.tait_B,
+            fl.pb,
+            self.rho_bounds[0],
+            self.rho_bounds[1],
+            st.d,
+            st.p,
+            st.P,
+        )
+        if bad:
+            rho = st.mass * st.d
+            raise SimulationUnstable(
+                f"step {st.step}: {bad} particle(s) have a density outside "
+                f"[{self.rho_bounds[0]:g}, {self.rho_bounds[1]:g}] (min "
+                f"{np.nanmin(rho):.4g}, max {np.nanmax(rho):.4g}); likely cause: "
+                f"dt = {self.dt:g} too large or c = {self.fluid.c:g} too small for "
+                "the flow (keep Mach = U/c below 0.1)"
+            )
+
+    def pair_force_args(self) -> tuple:
+        """Kernel scalars of the pair force for the current step (shared with
+        the stress drivers, so that they evaluate exactly the same forces)."""
+        fl = self.fluid
+        kT = fl.kT
+        sig_par = math.sqrt(2.0 * kT * (fl.a + fl.b) / self.dt)
+        sig_perp = math.sqrt(2.0 * kT * fl.a / self.dt)
+        key = np.uint64(step_key(self.seed, STREAM_SDPD, self.state.step))
+        return (
+            fl.h * fl.h,
+            1.0 / fl.h,
+            self._f0,
+            fl.a,
+            fl.b,
+            sig_par,
+            sig_perp,
+            key,
+            fl.noise_kind,
+        )
+
+    def compute_forces(self, predictor: bool = False) -> None:
+        """Density, pressure and all forces for the current positions.
+
+        With ``predictor`` the dissipative force uses the integrator's
+        velocity predictor ``state.vel_pred``, otherwise ``state.vel``.
+        """
+        st, nl = self.state, self.nlist
+        self._update_neighbors()  # may re-sort the state: read arrays after it
+        self.compute_density()
+        v = st.vel_pred if predictor else st.vel
+        compute_sdpd_forces(
+            st.pos,
+            v,
+            st.d,
+            st.P,
+            st.tag,
+            st.frozen,
+            nl.start,
+            nl.idx,
+            self.L,
+            st.dim,
+            self.le_offset,
+            self.le_dv,
+            *self.pair_force_args(),
+            st.force,
+        )
+        for op in self.force_operations:
+            op.add_forces(self)
+        self._forces_valid = True
+
+    # -- the loop --------------------------------------------------------------
+    def run(self, n_steps: int) -> None:
+        """Advance ``n_steps`` steps."""
+        if not (isinstance(n_steps, int | np.integer) and n_steps >= 0):
+            raise ConfigError("n_steps", n_steps, "an integer >= 0")
+        st = self.state
+        if not self._forces_valid:
+            self.compute_forces()
+        h2 = self.fluid.h**2
+        dt = self.dt
+        for _ in range(int(n_steps)):
+            bad = kick_drift(
+                st.pos,
+                st.vel,
+                st.vel_pred,
+                st.force,
+                st.mass,
+                st.frozen,
+                dt,
+                self.L,
+                st.dim,
+                h2,
+            )
+            if bad:
+                raise SimulationUnstable(
+                    f"step {st.step + 1}: {bad} particle(s) moved more than h = "
+                    f"{self.fluid.h:g} in one step or have NaN velocities; likely "
+                    f"cause: dt = {dt:g} too large (recommended "
+                    f"{self.limits.recommended:.3g}) or c = {self.fluid.c:g} too "
+                    "small"
+                )
+            self.state.time += dt
+            self._advance_box(dt)
+            # the forces of step n+1 use the noise of step n+1
+            st.step += 1
+            self.compute_forces(predictor=True)
+            final_kick(st.vel, st.force, st.mass, st.frozen, dt)
+            for op in self.operations:
+                if st.step % op.period == 0:
+                    op(self)
+        self._forces_valid = True
+
+    def _advance_box(self, dt: float) -> None:
+        """Hook for deforming/sliding boxes (Lees-Edwards); nothing by default."""
+
+    def invalidate_forces(self) -> None:
+        """Mark forces stale (call after editing positions by hand)."""
+        self._forces_valid = False
