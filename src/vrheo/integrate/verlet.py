@@ -11,13 +11,33 @@ velocity and translate rigidly with it (a wall at rest stays put).
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 
+@njit(inline="always", cache=True)
+def _fold(x, Lk):
+    if x >= Lk or x < 0.0:
+        x -= Lk * np.floor(x / Lk)
+        if x >= Lk:  # round-off at the upper edge
+            x -= Lk
+    return x
+
+
 @njit(parallel=True, cache=True)
-def kick_drift(pos, vel, vel_pred, force, mass, frozen, dt, L, dim, h2):
-    """Steps 1-2 in place; wraps positions. Returns the number of particles
-    that moved more than ``sqrt(h2)`` in this step (instability guard)."""
+def kick_drift(
+    pos, vel, vel_pred, force, mass, frozen, dt, L, dim, h2, le_offset, le_dv
+):
+    """Steps 1-2 in place; wraps positions.
+
+    With a Lees-Edwards box (``le_offset``, ``le_dv`` non-zero) a particle
+    leaving through the top y face re-enters at the bottom shifted by
+    ``-le_offset`` in x with ``v_x - le_dv`` (and the reverse at the bottom).
+
+    Returns the number of particles that moved more than ``sqrt(h2)`` in this
+    step or have a NaN velocity (instability guard; an integer, so the result
+    is deterministic).
+    """
     n = pos.shape[0]
     bad = 0
     for i in prange(n):
@@ -35,17 +55,19 @@ def kick_drift(pos, vel, vel_pred, force, mass, frozen, dt, L, dim, h2):
         else:
             for k in range(3):
                 vel_pred[i, k] = vel[i, k]
-        for k in range(dim):
-            x = pos[i, k] + dt * vel[i, k]
-            if x >= L[k]:
-                x -= L[k]
-                if x >= L[k]:
-                    x -= L[k] * (x // L[k])
-            elif x < 0.0:
-                x += L[k]
-                if x < 0.0 or x >= L[k]:
-                    x -= L[k] * (x // L[k])
-            pos[i, k] = x
+        y = pos[i, 1] + dt * vel[i, 1]
+        x = pos[i, 0] + dt * vel[i, 0]
+        if y >= L[1] or y < 0.0:
+            if le_dv != 0.0 or le_offset != 0.0:
+                shift = np.floor(y / L[1])  # +1 through the top
+                x -= shift * le_offset
+                vel[i, 0] -= shift * le_dv
+                vel_pred[i, 0] -= shift * le_dv
+            y = _fold(y, L[1])
+        pos[i, 0] = _fold(x, L[0])
+        pos[i, 1] = y
+        if dim == 3:
+            pos[i, 2] = _fold(pos[i, 2] + dt * vel[i, 2], L[2])
     return bad
 
 

@@ -225,12 +225,16 @@ class NeighborList:
         self.n_builds = 0
         self.n_reallocations = 0
 
-    def needs_rebuild(self, pos: np.ndarray) -> bool:
-        """True when some particle moved more than skin/2 since the build."""
+    def needs_rebuild(self, pos: np.ndarray, extra: float = 0.0) -> bool:
+        """True when some particle moved more than skin/2 since the build.
+
+        ``extra`` is a further displacement to count (e.g. the Lees-Edwards
+        image drift): rebuild when ``2 max|dr| + extra > skin``.
+        """
         if self.n_builds == 0:
             return True
         d2 = max_displacement_sq(pos, self.pos_ref, self.L, self.dim)
-        return d2 > 0.25 * self.skin * self.skin
+        return 2.0 * np.sqrt(d2) + extra > self.skin
 
     def cell_order(self, pos: np.ndarray) -> np.ndarray:
         """Permutation that sorts particles by cell (for memory locality)."""

@@ -128,8 +128,11 @@ class Simulation:
         self.operations: list[Operation] = []
         self.force_operations: list[ForceOperation] = []
         self.reorder_callbacks: list[Callable[[np.ndarray], None]] = []
+        # Lees-Edwards: x offset of the image above the top y face and the
+        # velocity jump gamma_dot L_y across it (both 0 for a periodic box)
         self.le_offset = 0.0
         self.le_dv = 0.0
+        self._le_offset_at_build = 0.0
         self.sort_particles = True
         w0, f0 = fluid.kernel_prefactors()
         self._w0, self._f0 = w0, f0
@@ -159,7 +162,11 @@ class Simulation:
     # -- the kernels -----------------------------------------------------------
     def _update_neighbors(self) -> None:
         st = self.state
-        if not self.nlist.needs_rebuild(st.pos):
+        # a sliding (Lees-Edwards) image moves pairs across the y face by the
+        # change of offset: count it against the skin as well
+        drift = abs(self.le_offset - self._le_offset_at_build)
+        drift = min(drift, self.L[0] - drift)
+        if not self.nlist.needs_rebuild(st.pos, extra=drift):
             return
         if self.sort_particles:
             order = self.nlist.cell_order(st.pos)
@@ -167,6 +174,7 @@ class Simulation:
             for cb in self.reorder_callbacks:
                 cb(order)
         self.nlist.build(st.pos, self.le_offset)
+        self._le_offset_at_build = self.le_offset
 
     def compute_density(self) -> None:
         """Density and pressure of every particle (for the current positions)."""
@@ -273,6 +281,8 @@ class Simulation:
                 self.L,
                 st.dim,
                 h2,
+                self.le_offset,
+                self.le_dv,
             )
             if bad:
                 raise SimulationUnstable(
