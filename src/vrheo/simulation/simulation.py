@@ -34,7 +34,7 @@ from ..neighbors.verlet import NeighborList
 from ..physics.fluid import SDPDFluid
 from ..physics.sdpd import compute_density, compute_sdpd_forces
 from ..rng import STREAM_SDPD, step_key
-from .state import State
+from .state import PER_PARTICLE, State
 
 
 class Operation(Protocol):
@@ -302,6 +302,52 @@ class Simulation:
                 if st.step % op.period == 0:
                     op(self)
         self._forces_valid = True
+
+    # -- exact restart -----------------------------------------------------------
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything an exact restart needs, as NumPy arrays (for checkpoints).
+
+        The counter-based random numbers carry no hidden state, so the
+        particle arrays (in their current order), the forces of the last step,
+        the neighbour-list reference positions and a few scalars suffice:
+        restoring them continues the run bitwise identically.
+        """
+        out = self.state.copy_arrays()
+        out["index_of_tag"] = self.state.index_of_tag.copy()
+        out["nlist_pos_ref"] = self.nlist.pos_ref.copy()
+        out["scalars"] = np.array(
+            [self.state.step, self.state.time, self.le_offset, self.le_dv,
+             self._le_offset_at_build, self.dt, self.seed, self.nlist.n_builds],
+            dtype=np.float64,
+        )
+        out["seed"] = np.array(self.seed, dtype=np.int64)
+        out["step"] = np.array(self.state.step, dtype=np.int64)
+        out["forces_valid"] = np.array(int(self._forces_valid), dtype=np.int64)
+        return out
+
+    def load_state_dict(self, data: dict[str, np.ndarray]) -> None:
+        """Restore a ``state_dict`` (same particle count and fluid)."""
+        st = self.state
+        if data["pos"].shape != st.pos.shape:
+            raise ConfigError(
+                "checkpoint.pos", data["pos"].shape, f"shape {st.pos.shape}"
+            )
+        for name in PER_PARTICLE:
+            setattr(st, name, np.ascontiguousarray(data[name]).copy())
+        st.index_of_tag = np.asarray(data["index_of_tag"]).copy()
+        sc = data["scalars"]
+        st.step = int(data["step"])
+        st.time = float(sc[1])
+        self.le_offset, self.le_dv = float(sc[2]), float(sc[3])
+        self._le_offset_at_build = float(sc[4])
+        self.dt = float(sc[5])
+        self.seed = int(data["seed"])
+        # rebuild the list exactly as it was: same reference positions, same
+        # (already cell-sorted) order, no re-sorting
+        self.nlist.build(np.ascontiguousarray(data["nlist_pos_ref"]).copy(),
+                         self._le_offset_at_build)
+        self.nlist.n_builds = int(sc[7])
+        self._forces_valid = bool(int(data["forces_valid"]))
 
     def _advance_box(self, dt: float) -> None:
         """Hook for deforming/sliding boxes (Lees-Edwards); nothing by default."""
