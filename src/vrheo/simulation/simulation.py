@@ -61,7 +61,8 @@ class Simulation:
         fluid: the SDPD fluid (kernel support, EOS, viscosity, kT).
         dt: time step; ``None`` picks the recommended step of physics.md 6.
         seed: seed of the counter-based random numbers (any int >= 0).
-        skin: Verlet-list skin [length]; default 0.1 h (benchmarked best).
+        skin: Verlet-list skin [length]; default: about 30 steps of the
+            fastest thermal particles between rebuilds, within [0.1 h, 0.3 h].
         v_flow: the largest imposed flow speed, used for the dt limits.
         force_dt: accept a dt above the stability limit.
         rho_bounds: relative density bounds (rho/rho0) outside which the run
@@ -119,7 +120,12 @@ class Simulation:
                 stacklevel=2,
             )
         self.dt = float(dt)
-        self.skin = 0.1 * fluid.h if skin is None else float(skin)
+        if skin is None:
+            # about 30 steps between rebuilds for the fastest thermal particles,
+            # within [0.1 h, 0.3 h] (benchmarked: 0.1 h is best at dt = 1e-4)
+            v_fast = self.v_flow + 3.0 * math.sqrt(fluid.kT / m_min)
+            skin = min(max(2.0 * 30 * self.dt * v_fast, 0.1 * fluid.h), 0.3 * fluid.h)
+        self.skin = float(skin)
         if self.skin < 0:
             raise ConfigError("skin", skin, "a skin >= 0")
         self.rho_bounds = (rho_bounds[0] * fluid.rho0, rho_bounds[1] * fluid.rho0)
@@ -316,8 +322,16 @@ class Simulation:
         out["index_of_tag"] = self.state.index_of_tag.copy()
         out["nlist_pos_ref"] = self.nlist.pos_ref.copy()
         out["scalars"] = np.array(
-            [self.state.step, self.state.time, self.le_offset, self.le_dv,
-             self._le_offset_at_build, self.dt, self.seed, self.nlist.n_builds],
+            [
+                self.state.step,
+                self.state.time,
+                self.le_offset,
+                self.le_dv,
+                self._le_offset_at_build,
+                self.dt,
+                self.seed,
+                self.nlist.n_builds,
+            ],
             dtype=np.float64,
         )
         out["seed"] = np.array(self.seed, dtype=np.int64)
@@ -344,8 +358,9 @@ class Simulation:
         self.seed = int(data["seed"])
         # rebuild the list exactly as it was: same reference positions, same
         # (already cell-sorted) order, no re-sorting
-        self.nlist.build(np.ascontiguousarray(data["nlist_pos_ref"]).copy(),
-                         self._le_offset_at_build)
+        self.nlist.build(
+            np.ascontiguousarray(data["nlist_pos_ref"]).copy(), self._le_offset_at_build
+        )
         self.nlist.n_builds = int(sc[7])
         self._forces_valid = bool(int(data["forces_valid"]))
 
