@@ -1,0 +1,1062 @@
+"""Irving-Kirkwood (Hardy) stress in bins and the global virial stress.
+
+physics.md section 7. For a bin ``Omega_a`` of volume ``V_a`` (constant
+weight), with ``f_ij`` the pair force on ``i`` due to ``j`` and
+``r_ij = r_i - r_j`` (minimum image):
+
+.. math::
+    \\sigma^a = -\\frac{1}{V_a}\\Big[
+        \\sum_{i\\in\\Omega_a} m\\,\\tilde v_i\\otimes\\tilde v_i
+        + \\sum_{i<j} \\ell^a_{ij}\\, f_{ij}\\otimes r_{ij}\\Big]
+
+``tilde v_i = v_i - vbar(r_i)`` is the peculiar velocity relative to the
+streaming (imposed) field, ``ell^a_ij in [0, 1]`` the fraction of the straight
+segment ``r_i -> r_i - r_ij`` lying in ``Omega_a`` (clipped per axis; images
+of the segment shifted by the periodic / Lees-Edwards box vectors are tested
+for segments that leave the box). The first index of ``f (x) r`` is the force
+component; the tensor is not symmetrised. Units: stress = force/length^(D-1).
+
+The pair forces are evaluated by the same scalar functions and with the same
+arguments as the integrator (``compute_sdpd_forces``: ``minimum_image``,
+``sdpd_pair_central``, ``sdpd_pair_perp``, the pair random number of the
+current step, velocities ``state.vel_pred``), so the stress and the dynamics
+can never disagree.
+
+Conventions:
+
+* Each unordered pair is visited once, from the lower row ``i < j`` of the
+  (symmetric) Verlet list; the force is evaluated from ``i``'s side, which is
+  exactly the negative of ``j``'s side (antisymmetric minimum image, symmetric
+  pair noise).
+* Pairs of two frozen (wall) particles exert no force in the dynamics and are
+  skipped; frozen particles have no kinetic term.
+* The stress is split into parts ``PART_KINETIC``, ``PART_CONSERVATIVE``,
+  ``PART_DISSIPATIVE``, ``PART_RANDOM``, ``PART_BONDED``; the total is their
+  sum (the random part has zero mean and may be left out as variance
+  reduction, physics.md 7).
+* Parallel pattern: rows are split into a fixed number of chunks
+  (``N_CHUNKS``, independent of the thread count), each chunk accumulates
+  into its own bin buffer, and the buffers are reduced serially in chunk
+  order. The result is therefore bitwise identical for any number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numba import njit, prange
+
+from ..neighbors.verlet import minimum_image
+from ..physics.sdpd import pair_random_vector, sdpd_pair_central, sdpd_pair_perp
+from ..rng import hash_pair, noise_from_hash
+
+PART_KINETIC = 0
+PART_CONSERVATIVE = 1
+PART_DISSIPATIVE = 2
+PART_RANDOM = 3
+PART_BONDED = 4
+N_PARTS = 5
+PART_NAMES = ("kinetic", "conservative", "dissipative", "random", "bonded")
+
+N_CHUNKS = 32
+"""Fixed number of row chunks of the pair pass (determinism, see module doc)."""
+
+
+# -- compiled kernels -----------------------------------------------------------
+@njit(inline="always", cache=True)
+def pair_force_parts(
+    i,
+    j,
+    pos,
+    vel,
+    d,
+    P,
+    tag,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+):
+    """Pair force on ``i`` due to ``j`` split into its three SDPD parts.
+
+    Mirrors the pair body of ``physics.sdpd.compute_sdpd_forces`` exactly
+    (same minimum image, velocity difference with the Lees-Edwards jump,
+    random number and scalar functions).
+
+    Returns:
+        ``(inside, dx, dy, dz, fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)``:
+        ``inside`` is False when ``|r_ij| >= h`` (all forces then 0);
+        ``(dx, dy, dz) = r_ij`` [length]; the forces [force].
+    """
+    dx, dy, dz, cr = minimum_image(
+        pos[i, 0],
+        pos[i, 1],
+        pos[i, 2],
+        pos[j, 0],
+        pos[j, 1],
+        pos[j, 2],
+        L,
+        dim,
+        le_offset,
+    )
+    r2 = dx * dx + dy * dy + dz * dz
+    if r2 >= h2:
+        return (False, dx, dy, dz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    r = math.sqrt(r2)
+    dvx = vel[i, 0] - vel[j, 0] - cr * le_dv
+    dvy = vel[i, 1] - vel[j, 1]
+    dvz = vel[i, 2] - vel[j, 2]
+    ti = tag[i]
+    tj = tag[j]
+    xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind)
+    s_C, s_D, s_R = sdpd_pair_central(
+        r,
+        dx * dvx + dy * dvy + dz * dvz,
+        P[i],
+        P[j],
+        d[i],
+        d[j],
+        inv_h,
+        f0,
+        a + b,
+        sig_par,
+        xi_ij,
+    )
+    fCx = s_C * dx
+    fCy = s_C * dy
+    fCz = s_C * dz
+    fDx = s_D * dx
+    fDy = s_D * dy
+    fDz = s_D * dz
+    fRx = s_R * dx
+    fRy = s_R * dy
+    fRz = s_R * dz
+    if a > 0.0:
+        x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
+        inv_r = 1.0 / r
+        q = sdpd_pair_perp(
+            r,
+            dx * inv_r,
+            dy * inv_r,
+            dz * inv_r,
+            dvx,
+            dvy,
+            dvz,
+            d[i],
+            d[j],
+            inv_h,
+            f0,
+            a,
+            sig_perp,
+            x1,
+            x2,
+            x3,
+        )
+        fDx += q[0]
+        fDy += q[1]
+        fDz += q[2]
+        fRx += q[3]
+        fRy += q[4]
+        fRz += q[5]
+    return (True, dx, dy, dz, fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)
+
+
+@njit(inline="always", cache=True)
+def _clip_axis(s_in, s_out, x0, D, lo, hi):
+    """Intersect the parameter interval [s_in, s_out] with lo <= x0 + s D < hi."""
+    if D == 0.0:
+        if x0 < lo or x0 >= hi:
+            return 1.0, 0.0
+        return s_in, s_out
+    t1 = (lo - x0) / D
+    t2 = (hi - x0) / D
+    if t1 > t2:
+        t1, t2 = t2, t1
+    return max(s_in, t1), min(s_out, t2)
+
+
+@njit(inline="always", cache=True)
+def segment_fraction(x0, y0, z0, Dx, Dy, Dz, lox, loy, loz, hix, hiy, hiz, dim):
+    """Fraction of the segment ``r0 + s Delta``, s in [0,1], inside [lo, hi).
+
+    physics.md 7 (clipping); ``z`` is ignored in 2D. Returns ``ell in [0, 1]``.
+    """
+    s_in, s_out = _clip_axis(0.0, 1.0, x0, Dx, lox, hix)
+    s_in, s_out = _clip_axis(s_in, s_out, y0, Dy, loy, hiy)
+    if dim == 3:
+        s_in, s_out = _clip_axis(s_in, s_out, z0, Dz, loz, hiz)
+    return max(0.0, s_out - s_in)
+
+
+@njit(inline="always", cache=True)
+def _bin_range(a0, a1, lo, w, nb):
+    """Bins along one axis touched by [a0, a1] (clipped to 0..nb-1)."""
+    k0 = int(np.floor((a0 - lo) / w))
+    k1 = int(np.floor((a1 - lo) / w))
+    return max(k0, 0), min(k1, nb - 1)
+
+
+@njit(cache=True)
+def _deposit_segment(
+    x0,
+    y0,
+    z0,
+    Dx,
+    Dy,
+    Dz,
+    L,
+    dim,
+    le_offset,
+    lo,
+    width,
+    nb,
+    exact_box,
+    fx,
+    fy,
+    fz,
+    rx,
+    ry,
+    rz,
+    buf,
+    part,
+):
+    """Add ``ell^a (f (x) r)`` of one segment to ``buf[a, part]`` for every bin.
+
+    ``(x0, y0, z0)`` is ``r_i`` (inside the box), ``Delta = -r_ij``. Images of
+    the segment shifted by periodic box vectors (with the Lees-Edwards x
+    offset for y shifts) are tested when the segment leaves the box.
+    ``exact_box``: the region is the whole box with one bin, so ell = 1.
+    """
+    if exact_box:
+        f = (fx, fy, fz)
+        r = (rx, ry, rz)
+        for al in range(dim):
+            for be in range(dim):
+                buf[0, part, al, be] += f[al] * r[be]
+        return
+    Lx = L[0]
+    Ly = L[1]
+    Lz = L[2]
+    xa = min(x0, x0 + Dx)
+    xb = max(x0, x0 + Dx)
+    ya = min(y0, y0 + Dy)
+    yb = max(y0, y0 + Dy)
+    za = 0.0
+    zb = 0.0
+    if dim == 3:
+        za = min(z0, z0 + Dz)
+        zb = max(z0, z0 + Dz)
+    inside = xa >= 0.0 and xb < Lx and ya >= 0.0 and yb < Ly
+    if dim == 3:
+        inside = inside and za >= 0.0 and zb < Lz
+    sy0 = 0
+    sy1 = 0
+    sz0 = 0
+    sz1 = 0
+    if not inside:
+        if ya < 0.0:
+            sy1 = 1
+        if yb >= Ly:
+            sy0 = -1
+        if dim == 3:
+            if za < 0.0:
+                sz1 = 1
+            if zb >= Lz:
+                sz0 = -1
+    hix_r = lo[0] + nb[0] * width[0]
+    hiy_r = lo[1] + nb[1] * width[1]
+    hiz_r = lo[2] + nb[2] * width[2]
+    for sy in range(sy0, sy1 + 1):
+        for sz in range(sz0, sz1 + 1):
+            # x shifts k Lx + sy le_offset that can overlap [0, Lx)
+            s_off = sy * le_offset
+            k0 = 0
+            k1 = 0
+            if not inside:
+                k0 = int(np.ceil(-(xb + s_off) / Lx))
+                k1 = int(np.ceil((Lx - xa - s_off) / Lx)) - 1
+            for k in range(k0, k1 + 1):
+                shx = k * Lx + s_off
+                shy = sy * Ly
+                shz = sz * Lz
+                # bounding-box test against the region
+                if xb + shx < lo[0] or xa + shx >= hix_r:
+                    continue
+                if yb + shy < lo[1] or ya + shy >= hiy_r:
+                    continue
+                if dim == 3 and (zb + shz < lo[2] or za + shz >= hiz_r):
+                    continue
+                ix0, ix1 = _bin_range(xa + shx, xb + shx, lo[0], width[0], nb[0])
+                iy0, iy1 = _bin_range(ya + shy, yb + shy, lo[1], width[1], nb[1])
+                iz0 = 0
+                iz1 = 0
+                if dim == 3:
+                    iz0, iz1 = _bin_range(za + shz, zb + shz, lo[2], width[2], nb[2])
+                for iz in range(iz0, iz1 + 1):
+                    bz0 = lo[2] + iz * width[2]
+                    bz1 = lo[2] + (iz + 1) * width[2]
+                    for iy in range(iy0, iy1 + 1):
+                        by0 = lo[1] + iy * width[1]
+                        by1 = lo[1] + (iy + 1) * width[1]
+                        for ix in range(ix0, ix1 + 1):
+                            bx0 = lo[0] + ix * width[0]
+                            bx1 = lo[0] + (ix + 1) * width[0]
+                            ell = segment_fraction(
+                                x0 + shx,
+                                y0 + shy,
+                                z0 + shz,
+                                Dx,
+                                Dy,
+                                Dz,
+                                bx0,
+                                by0,
+                                bz0,
+                                bx1,
+                                by1,
+                                bz1,
+                                dim,
+                            )
+                            if ell <= 0.0:
+                                continue
+                            a = (iz * nb[1] + iy) * nb[0] + ix
+                            f = (ell * fx, ell * fy, ell * fz)
+                            r = (rx, ry, rz)
+                            for al in range(dim):
+                                for be in range(dim):
+                                    buf[a, part, al, be] += f[al] * r[be]
+
+
+@njit(parallel=True, cache=True)
+def bin_ik_stress(
+    pos,
+    vel_pred,
+    d,
+    P,
+    tag,
+    frozen,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+    lo,
+    width,
+    nb,
+    exact_box,
+    n_chunks,
+    out,
+):
+    """Pair virial sums ``sum_{i<j} ell^a_ij f_ij (x) r_ij`` per bin and part.
+
+    Args:
+        pos: (N,3) positions [length], inside the box.
+        vel_pred: (N,3) the velocities that entered f^D (``state.vel_pred``).
+        d, P, tag, frozen: number density, p/d^2, tags, frozen flags (N,).
+        start, idx: CSR Verlet list (``sim.nlist``).
+        L, dim, le_offset, le_dv: box (3,), dimension, Lees-Edwards offset
+            and velocity jump.
+        h2 .. noise_kind: ``sim.pair_force_args()`` of the current step.
+        lo: (3,) lower corner of the bin grid [length]; width: (3,) bin edge
+            lengths; nb: (3,) int64 bins per axis (nb[2] = 1 in 2D).
+        exact_box: True when the grid is the whole box with one bin.
+        n_chunks: number of row chunks (fixed; determinism).
+        out: (n_bins, N_PARTS, 3, 3) output; parts CONSERVATIVE, DISSIPATIVE,
+            RANDOM are overwritten with the sums [force length] (not divided
+            by V_a, sign not applied), other parts untouched.
+    """
+    n = pos.shape[0]
+    n_bins = out.shape[0]
+    buf = np.zeros((n_chunks, n_bins, N_PARTS, 3, 3))
+    for c in prange(n_chunks):
+        i0 = (c * n) // n_chunks
+        i1 = ((c + 1) * n) // n_chunks
+        bc = buf[c]
+        for i in range(i0, i1):
+            for kk in range(start[i], start[i + 1]):
+                j = idx[kk]
+                if j <= i:
+                    continue
+                if frozen[i] != 0 and frozen[j] != 0:
+                    continue
+                q = pair_force_parts(
+                    i,
+                    j,
+                    pos,
+                    vel_pred,
+                    d,
+                    P,
+                    tag,
+                    L,
+                    dim,
+                    le_offset,
+                    le_dv,
+                    h2,
+                    inv_h,
+                    f0,
+                    a,
+                    b,
+                    sig_par,
+                    sig_perp,
+                    key,
+                    noise_kind,
+                )
+                if not q[0]:
+                    continue
+                rx = q[1]
+                ry = q[2]
+                rz = q[3]
+                x0 = pos[i, 0]
+                y0 = pos[i, 1]
+                z0 = pos[i, 2]
+                _deposit_segment(
+                    x0,
+                    y0,
+                    z0,
+                    -rx,
+                    -ry,
+                    -rz,
+                    L,
+                    dim,
+                    le_offset,
+                    lo,
+                    width,
+                    nb,
+                    exact_box,
+                    q[4],
+                    q[5],
+                    q[6],
+                    rx,
+                    ry,
+                    rz,
+                    bc,
+                    PART_CONSERVATIVE,
+                )
+                _deposit_segment(
+                    x0,
+                    y0,
+                    z0,
+                    -rx,
+                    -ry,
+                    -rz,
+                    L,
+                    dim,
+                    le_offset,
+                    lo,
+                    width,
+                    nb,
+                    exact_box,
+                    q[7],
+                    q[8],
+                    q[9],
+                    rx,
+                    ry,
+                    rz,
+                    bc,
+                    PART_DISSIPATIVE,
+                )
+                _deposit_segment(
+                    x0,
+                    y0,
+                    z0,
+                    -rx,
+                    -ry,
+                    -rz,
+                    L,
+                    dim,
+                    le_offset,
+                    lo,
+                    width,
+                    nb,
+                    exact_box,
+                    q[10],
+                    q[11],
+                    q[12],
+                    rx,
+                    ry,
+                    rz,
+                    bc,
+                    PART_RANDOM,
+                )
+    for a_ in range(n_bins):
+        for p in (PART_CONSERVATIVE, PART_DISSIPATIVE, PART_RANDOM):
+            for al in range(3):
+                for be in range(3):
+                    s = 0.0
+                    for c in range(n_chunks):
+                        s += buf[c, a_, p, al, be]
+                    out[a_, p, al, be] = s
+
+
+@njit(cache=True)
+def bin_extra_pair_virial(
+    pos, i_rows, j_rows, f_ij, L, dim, le_offset, lo, width, nb, exact_box, part, out
+):
+    """Add ``sum_k ell^a f_k (x) r_ij`` of extra pair forces (bonds) to ``out``.
+
+    Args:
+        pos: (N,3) positions. i_rows, j_rows: (M,) current rows of the pairs.
+        f_ij: (M,3) force on ``i`` due to ``j`` [force]. L, dim, le_offset:
+            box. lo, width, nb, exact_box: the bin grid (see ``bin_ik_stress``).
+        part: the part index to add to (``PART_BONDED``).
+        out: (n_bins, N_PARTS, 3, 3), accumulated in place (serial).
+    """
+    for k in range(i_rows.shape[0]):
+        i = i_rows[k]
+        j = j_rows[k]
+        rx, ry, rz, cr = minimum_image(
+            pos[i, 0],
+            pos[i, 1],
+            pos[i, 2],
+            pos[j, 0],
+            pos[j, 1],
+            pos[j, 2],
+            L,
+            dim,
+            le_offset,
+        )
+        _deposit_segment(
+            pos[i, 0],
+            pos[i, 1],
+            pos[i, 2],
+            -rx,
+            -ry,
+            -rz,
+            L,
+            dim,
+            le_offset,
+            lo,
+            width,
+            nb,
+            exact_box,
+            f_ij[k, 0],
+            f_ij[k, 1],
+            f_ij[k, 2],
+            rx,
+            ry,
+            rz,
+            out,
+            part,
+        )
+
+
+@njit(cache=True)
+def bin_kinetic(pos, vel_pec, mass, frozen, lo, width, nb, dim, out):
+    """``sum_{i in a} m v~ (x) v~`` per bin into ``out[:, PART_KINETIC]``.
+
+    Serial (deterministic). ``vel_pec`` (N,3) peculiar velocities; frozen
+    particles are left out. Overwrites the kinetic part.
+    """
+    out[:, PART_KINETIC] = 0.0
+    for i in range(pos.shape[0]):
+        if frozen[i] != 0:
+            continue
+        a = 0
+        ok = True
+        stride = 1
+        for k in range(dim):
+            t = (pos[i, k] - lo[k]) / width[k]
+            if t < 0.0 or t >= nb[k]:
+                ok = False
+                break
+            a += int(np.floor(t)) * stride
+            stride *= nb[k]
+        if not ok:
+            continue
+        m = mass[i]
+        for al in range(dim):
+            for be in range(dim):
+                out[a, PART_KINETIC, al, be] += m * vel_pec[i, al] * vel_pec[i, be]
+
+
+@njit(parallel=True, cache=True)
+def global_pair_virial(
+    pos,
+    vel_pred,
+    d,
+    P,
+    tag,
+    frozen,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+    out,
+):
+    """``sum_{i<j} f_ij (x) r_ij`` over the whole box, by part (no clipping).
+
+    Per-row accumulation (row i holds its pairs with j > i), then a serial
+    sum over rows. ``out``: (N_PARTS, 3, 3); parts 1-3 overwritten.
+    """
+    n = pos.shape[0]
+    rows = np.zeros((n, 3, 3, 3))
+    for i in prange(n):
+        for kk in range(start[i], start[i + 1]):
+            j = idx[kk]
+            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                continue
+            q = pair_force_parts(
+                i,
+                j,
+                pos,
+                vel_pred,
+                d,
+                P,
+                tag,
+                L,
+                dim,
+                le_offset,
+                le_dv,
+                h2,
+                inv_h,
+                f0,
+                a,
+                b,
+                sig_par,
+                sig_perp,
+                key,
+                noise_kind,
+            )
+            if not q[0]:
+                continue
+            r = (q[1], q[2], q[3])
+            fC = (q[4], q[5], q[6])
+            fD = (q[7], q[8], q[9])
+            fR = (q[10], q[11], q[12])
+            for al in range(dim):
+                for be in range(dim):
+                    rows[i, 0, al, be] += fC[al] * r[be]
+                    rows[i, 1, al, be] += fD[al] * r[be]
+                    rows[i, 2, al, be] += fR[al] * r[be]
+    for p in range(3):
+        for al in range(3):
+            for be in range(3):
+                s = 0.0
+                for i in range(n):
+                    s += rows[i, p, al, be]
+                out[1 + p, al, be] = s
+
+
+@njit(cache=True)
+def pair_force_sums(
+    pos,
+    vel_pred,
+    d,
+    P,
+    tag,
+    frozen,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+    force,
+):
+    """Per-particle sums of the stress driver's pair forces (serial; for tests).
+
+    Each unordered pair (i < j) adds ``f_ij`` to ``force[i]`` and ``-f_ij`` to
+    ``force[j]``; frozen particles get no force (as in the integrator), so
+    ``force`` equals ``state.force`` of the integrator to round-off when no
+    body force acts.
+    """
+    n = pos.shape[0]
+    force[:, :] = 0.0
+    for i in range(n):
+        for kk in range(start[i], start[i + 1]):
+            j = idx[kk]
+            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                continue
+            q = pair_force_parts(
+                i,
+                j,
+                pos,
+                vel_pred,
+                d,
+                P,
+                tag,
+                L,
+                dim,
+                le_offset,
+                le_dv,
+                h2,
+                inv_h,
+                f0,
+                a,
+                b,
+                sig_par,
+                sig_perp,
+                key,
+                noise_kind,
+            )
+            if not q[0]:
+                continue
+            f = (q[4] + q[7] + q[10], q[5] + q[8] + q[11], q[6] + q[9] + q[12])
+            for al in range(3):
+                if frozen[i] == 0:
+                    force[i, al] += f[al]
+                if frozen[j] == 0:
+                    force[j, al] -= f[al]
+
+
+# -- Python side ----------------------------------------------------------------
+BondedFn = Callable[[object], tuple[np.ndarray, np.ndarray, np.ndarray]]
+StreamingFn = Callable[[np.ndarray], np.ndarray]
+
+
+class BinGrid:
+    """A regular grid of bins over a rectangular region ``[lo, hi)``.
+
+    Args:
+        box_L: (3,) box lengths (``sim.L``). dim: 2 or 3.
+        region: ``(lo, hi)`` corners (D or 3 values each), an object with
+            ``lo`` and ``hi`` attributes, or ``None`` for the whole box. The
+            region must lie inside the box ``[0, L)``.
+        bins: bins per axis (an int for every axis, or D ints); default 1.
+
+    Bin ``a`` has index ``(iz nb_y + iy) nb_x + ix``; ``centres`` (n_bins, 3).
+    """
+
+    def __init__(
+        self,
+        box_L: np.ndarray,
+        dim: int,
+        region: object = None,
+        bins: int | Sequence[int] = 1,
+    ) -> None:
+        from ..errors import ConfigError
+
+        self.dim = dim
+        L = np.asarray(box_L, dtype=np.float64)
+        lo = np.zeros(3)
+        hi = L.copy()
+        if region is not None:
+            if hasattr(region, "lo") and hasattr(region, "hi"):
+                rlo, rhi = region.lo, region.hi
+            else:
+                rlo, rhi = region
+            rlo = np.asarray(rlo, dtype=np.float64)
+            rhi = np.asarray(rhi, dtype=np.float64)
+            lo[: rlo.shape[0]] = rlo[:3]
+            hi[: rhi.shape[0]] = rhi[:3]
+        if dim == 2:
+            lo[2], hi[2] = 0.0, L[2]
+        for k in range(dim):
+            if not (0.0 <= lo[k] < hi[k] <= L[k] * (1 + 1e-12)):
+                raise ConfigError(
+                    "region",
+                    (tuple(lo[:dim]), tuple(hi[:dim])),
+                    f"lo < hi inside the box [0, {L[k]:g}) on axis {k}",
+                )
+        nb = np.ones(3, dtype=np.int64)
+        if isinstance(bins, int | np.integer):
+            nb[:dim] = int(bins)
+        else:
+            bins = list(bins)
+            if len(bins) not in (dim, 3):
+                raise ConfigError("bins", bins, f"{dim} integers")
+            nb[:dim] = bins[:dim]
+        if np.any(nb < 1):
+            raise ConfigError("bins", tuple(nb[:dim]), "integers >= 1")
+        self.lo = lo
+        self.hi = hi
+        self.nb = nb
+        self.width = (hi - lo) / nb
+        self.exact_box = bool(
+            np.all(nb == 1)
+            and np.all(lo[:dim] == 0.0)
+            and np.all(np.abs(hi[:dim] - L[:dim]) <= 1e-12 * L[:dim])
+        )
+        self.n_bins = int(np.prod(nb))
+        self.bin_volume = float(np.prod(self.width[:dim]))
+        self.volume = float(np.prod((hi - lo)[:dim]))
+        ix = (np.arange(self.n_bins) % nb[0]).astype(np.float64)
+        iy = ((np.arange(self.n_bins) // nb[0]) % nb[1]).astype(np.float64)
+        iz = (np.arange(self.n_bins) // (nb[0] * nb[1])).astype(np.float64)
+        self.centres = np.stack(
+            [
+                lo[0] + (ix + 0.5) * self.width[0],
+                lo[1] + (iy + 0.5) * self.width[1],
+                lo[2] + (iz + 0.5) * self.width[2],
+            ],
+            axis=1,
+        )
+        if dim == 2:
+            self.centres[:, 2] = 0.0
+
+
+def peculiar_velocity(
+    vel: np.ndarray, pos: np.ndarray, streaming: StreamingFn | None
+) -> np.ndarray:
+    """``v - vbar(r)`` with ``streaming`` a callable (N,3) -> (N,3), or ``v``."""
+    if streaming is None:
+        return vel
+    vbar = np.asarray(streaming(pos), dtype=np.float64)
+    return np.ascontiguousarray(vel - vbar)
+
+
+def ik_stress_sums(
+    sim, grid: BinGrid, streaming: StreamingFn | None = None, bonded=None
+) -> np.ndarray:
+    """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
+
+    Args:
+        sim: a completed-step ``Simulation`` (forces of ``state.step``).
+        grid: the bins. streaming: the streaming field (callable) or None.
+        bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``
+            of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
+
+    Returns:
+        (n_bins, N_PARTS, 3, 3) sums [force length].
+    """
+    st, nl = sim.state, sim.nlist
+    out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
+    bin_ik_stress(
+        st.pos,
+        st.vel_pred,
+        st.d,
+        st.P,
+        st.tag,
+        st.frozen,
+        nl.start,
+        nl.idx,
+        sim.L,
+        st.dim,
+        sim.le_offset,
+        sim.le_dv,
+        *sim.pair_force_args(),
+        grid.lo,
+        grid.width,
+        grid.nb,
+        grid.exact_box,
+        min(N_CHUNKS, max(st.n, 1)),
+        out,
+    )
+    vpec = peculiar_velocity(st.vel, st.pos, streaming)
+    bin_kinetic(
+        st.pos, vpec, st.mass, st.frozen, grid.lo, grid.width, grid.nb, st.dim, out
+    )
+    if bonded is not None:
+        bi, bj, bf = bonded(sim)
+        bin_extra_pair_virial(
+            st.pos,
+            np.asarray(bi, dtype=np.int64),
+            np.asarray(bj, dtype=np.int64),
+            np.ascontiguousarray(bf, dtype=np.float64),
+            sim.L,
+            st.dim,
+            sim.le_offset,
+            grid.lo,
+            grid.width,
+            grid.nb,
+            grid.exact_box,
+            PART_BONDED,
+            out,
+        )
+    return out
+
+
+def ik_stress(
+    sim,
+    region: object = None,
+    bins: int | Sequence[int] = 1,
+    streaming: StreamingFn | None = None,
+    bonded=None,
+) -> np.ndarray:
+    """Instantaneous IK stress per bin and part, ``sigma^a`` (n_bins, 5, 3, 3).
+
+    ``sigma^a_part = -sums / V_a``; the total stress is ``.sum(axis=1)``.
+    See ``BinGrid`` for ``region`` and ``bins``.
+    """
+    grid = BinGrid(sim.L, sim.state.dim, region, bins)
+    return -ik_stress_sums(sim, grid, streaming, bonded) / grid.bin_volume
+
+
+def global_virial_stress(
+    sim, streaming: StreamingFn | None = None, bonded=None
+) -> np.ndarray:
+    """Global virial stress of the whole box by part, (N_PARTS, 3, 3).
+
+    ``sigma = -(1/V)[sum_i m v~_i v~_i + sum_{i<j} f_ij (x) r_ij]`` with no
+    segment clipping (an independent code path from ``bin_ik_stress``).
+    """
+    st, nl = sim.state, sim.nlist
+    out = np.zeros((N_PARTS, 3, 3))
+    global_pair_virial(
+        st.pos,
+        st.vel_pred,
+        st.d,
+        st.P,
+        st.tag,
+        st.frozen,
+        nl.start,
+        nl.idx,
+        sim.L,
+        st.dim,
+        sim.le_offset,
+        sim.le_dv,
+        *sim.pair_force_args(),
+        out,
+    )
+    dim = st.dim
+    vpec = peculiar_velocity(st.vel, st.pos, streaming)[:, :dim]
+    m = st.mass * (st.frozen == 0)
+    out[PART_KINETIC, :dim, :dim] = np.einsum("i,ia,ib->ab", m, vpec, vpec)
+    if bonded is not None:
+        bi, bj, bf = bonded(sim)
+        for i, j, f in zip(np.asarray(bi), np.asarray(bj), np.asarray(bf), strict=True):
+            r = minimum_image(
+                st.pos[i, 0],
+                st.pos[i, 1],
+                st.pos[i, 2],
+                st.pos[j, 0],
+                st.pos[j, 1],
+                st.pos[j, 2],
+                sim.L,
+                dim,
+                sim.le_offset,
+            )[:3]
+            out[PART_BONDED, :dim, :dim] += np.outer(f[:dim], np.asarray(r)[:dim])
+    return -out / st.box.volume
+
+
+class StressSampler:
+    """Post-step operation: time-averaged IK stress in bins over a region.
+
+    Args:
+        region: ``(lo, hi)`` or an object with ``lo``/``hi`` (e.g. the core);
+            ``None`` = whole box.
+        bins: bins per axis (default one bin = the whole region).
+        period: sample every ``period`` steps.
+        streaming: callable (N,3) positions -> (N,3) imposed streaming
+            velocity, subtracted in the kinetic part (None = 0).
+        bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``.
+        start: first step sampled (samples with ``step < start`` are skipped).
+
+    Attributes after a run:
+        ``n_samples``; ``mean`` (n_bins, N_PARTS, 3, 3) time-averaged stress
+        per bin and part; ``series`` (n_samples, N_PARTS, 3, 3) the
+        whole-region stress of every sample (for statistics); ``steps``.
+    """
+
+    def __init__(
+        self,
+        region: object = None,
+        bins: int | Sequence[int] = 1,
+        period: int = 1,
+        streaming: StreamingFn | None = None,
+        bonded=None,
+        start: int = 0,
+    ) -> None:
+        from ..errors import ConfigError
+
+        if not (isinstance(period, int | np.integer) and period >= 1):
+            raise ConfigError("period", period, "an integer >= 1")
+        self.region = region
+        self.bins = bins
+        self.period = int(period)
+        self.streaming = streaming
+        self.bonded = bonded
+        self.start = int(start)
+        self.grid: BinGrid | None = None
+        self._sum: np.ndarray | None = None
+        self._series: list[np.ndarray] = []
+        self.steps: list[int] = []
+        self.n_samples = 0
+
+    def attach(self, sim) -> None:
+        """Build the bin grid for the simulation's box."""
+        self.grid = BinGrid(sim.L, sim.state.dim, self.region, self.bins)
+        self._sum = np.zeros((self.grid.n_bins, N_PARTS, 3, 3))
+
+    def __call__(self, sim) -> None:
+        """Sample the stress of the current (completed) step."""
+        if sim.state.step < self.start:
+            return
+        if self.grid is None:
+            self.attach(sim)
+        g = self.grid
+        sums = ik_stress_sums(sim, g, self.streaming, self.bonded)
+        self._sum += -sums / g.bin_volume
+        self._series.append(-sums.sum(axis=0) / g.volume)
+        self.steps.append(sim.state.step)
+        self.n_samples += 1
+
+    def reset(self) -> None:
+        """Forget all samples (e.g. after equilibration)."""
+        if self._sum is not None:
+            self._sum[:] = 0.0
+        self._series = []
+        self.steps = []
+        self.n_samples = 0
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Time-averaged stress per bin and part, (n_bins, N_PARTS, 3, 3)."""
+        if self.n_samples == 0:
+            raise RuntimeError("StressSampler has no samples yet")
+        return self._sum / self.n_samples
+
+    @property
+    def series(self) -> np.ndarray:
+        """Whole-region stress per sample and part, (n_samples, N_PARTS, 3, 3)."""
+        if self.n_samples == 0:
+            return np.zeros((0, N_PARTS, 3, 3))
+        return np.array(self._series)
+
+    def total_series(self, include_random: bool = True) -> np.ndarray:
+        """Whole-region total stress per sample, (n_samples, 3, 3)."""
+        return total_stress(self.series, include_random)
+
+
+def total_stress(parts: np.ndarray, include_random: bool = True) -> np.ndarray:
+    """Sum of the parts (axis -3) of a stress array ``(..., N_PARTS, 3, 3)``.
+
+    ``include_random=False`` leaves out the random virial (zero mean; an
+    unbiased variance reduction, physics.md 7).
+    """
+    parts = np.asarray(parts)
+    tot = parts.sum(axis=-3)
+    if not include_random:
+        tot = tot - parts[..., PART_RANDOM, :, :]
+    return tot
