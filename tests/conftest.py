@@ -1,0 +1,48 @@
+"""Shared fixtures: tiny seeded systems of the paper's fluid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vrheo as vr
+
+PAPER = {"rho0": 1.0, "dx": 0.2, "h": 0.8, "eta": 3.0, "c": 80.0, "kT": 1.0}
+
+
+def make_fluid_sim(
+    dim: int = 2,
+    edge: float = 4.0,
+    seed: int = 1,
+    dt: float | None = 1e-4,
+    lattice: str | None = None,
+    jitter: float = 0.0,
+    **fluid_kw,
+) -> vr.Simulation:
+    """A periodic box of the paper's fluid at equilibrium temperature."""
+    box = vr.Box((edge,) * dim)
+    pos = vr.lattice_positions(box, PAPER["dx"], lattice)
+    if jitter:
+        from vrheo.geometry.lattice import jitter as jit
+
+        pos = jit(pos, box, jitter, seed + 1000)
+    n = pos.shape[0]
+    m = PAPER["rho0"] * box.volume / n
+    kw = {"eta": PAPER["eta"], "c": PAPER["c"], "kT": PAPER["kT"]}
+    kw.update(fluid_kw)
+    fluid = vr.SDPDFluid(dim=dim, h=PAPER["h"], **kw)
+    vel = vr.maxwell_boltzmann(n, dim, fluid.kT, m, seed)
+    st = vr.State(box, pos, vel, mass=m)
+    return vr.Simulation(st, fluid, dt=dt, seed=seed)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A NumPy generator with a fixed seed."""
+    return np.random.default_rng(20261213)
+
+
+@pytest.fixture
+def fluid_sim_factory():
+    """Factory of small paper-fluid simulations."""
+    return make_fluid_sim

@@ -1,0 +1,80 @@
+"""Cell list and Verlet list against the O(N^2) brute force."""
+
+import numpy as np
+import pytest
+
+from vrheo.neighbors.brute_force import brute_force_pairs
+from vrheo.neighbors.cell_list import CellList
+from vrheo.neighbors.verlet import NeighborList
+
+
+def random_positions(rng, L, dim, n):
+    pos = np.zeros((n, 3))
+    pos[:, :dim] = rng.uniform(0, 1, (n, dim)) * L[:dim]
+    return pos
+
+
+CASES = [
+    # dim, box edges, cutoff: boxes 1..3 list-cells wide included
+    (2, (5.0, 4.0, 1.0), 0.8),
+    (2, (2.0, 2.5, 1.0), 0.8),  # 2-3 cells wide at reach 1
+    (2, (1.7, 5.3, 1.0), 0.8),
+    (3, (3.3, 2.6, 2.1), 0.8),
+    (3, (1.7, 1.9, 2.5), 0.8),
+]
+
+
+@pytest.mark.parametrize(("dim", "edges", "rc"), CASES)
+@pytest.mark.parametrize("skin", [0.0, 0.1])
+def test_verlet_list_equals_brute_force(rng, dim, edges, rc, skin):
+    L = np.array(edges)
+    n = 300 if dim == 2 else 400
+    pos = random_positions(rng, L, dim, n)
+    nl = NeighborList(L, dim, rc, skin, n, capacity=4)  # forces a reallocation
+    nl.build(pos)
+    ref = brute_force_pairs(pos, L, dim, rc + skin)
+    np.testing.assert_array_equal(nl.pairs(), ref)
+    assert nl.n_reallocations >= 1
+    # the full list is symmetric: j in list(i) <=> i in list(j)
+    i = np.repeat(np.arange(n), nl.counts)
+    j = nl.idx[: nl.start[-1]]
+    assert set(zip(i.tolist(), j.tolist(), strict=True)) == set(
+        zip(j.tolist(), i.tolist(), strict=True)
+    )
+
+
+@pytest.mark.parametrize("offset", [0.37, 1.9, 4.6])
+def test_lees_edwards_list_equals_brute_force(rng, offset):
+    L = np.array([5.0, 4.0, 1.0])
+    pos = random_positions(rng, L, 2, 300)
+    nl = NeighborList(L, 2, 0.8, 0.1, 300)
+    nl.build(pos, le_offset=offset)
+    ref = brute_force_pairs(pos, L, 2, 0.9, le_offset=offset)
+    np.testing.assert_array_equal(nl.pairs(), ref)
+
+
+def test_cell_list_counting_sort(rng):
+    L = np.array([4.0, 3.0, 2.0])
+    pos = random_positions(rng, L, 3, 500)
+    cl = CellList(L, 3, 0.8, 500)
+    cl.build(pos)
+    assert cl.cell_start[-1] == 500
+    assert sorted(cl.cell_particles.tolist()) == list(range(500))
+    # every particle lies in the cell it is listed under; stable order
+    for c in range(cl.n_cells):
+        members = cl.cell_particles[cl.cell_start[c] : cl.cell_start[c + 1]]
+        assert np.all(cl.cell_of[members] == c)
+        assert np.all(np.diff(members) > 0)
+
+
+def test_rebuild_criterion(rng):
+    L = np.array([4.0, 4.0, 1.0])
+    pos = random_positions(rng, L, 2, 100)
+    nl = NeighborList(L, 2, 0.8, 0.2, 100)
+    assert nl.needs_rebuild(pos)
+    nl.build(pos)
+    moved = pos.copy()
+    moved[5, 0] += 0.09
+    assert not nl.needs_rebuild(moved)
+    moved[5, 0] += 0.02
+    assert nl.needs_rebuild(moved)
