@@ -1,0 +1,74 @@
+"""Lees-Edwards simple shear: sliding periodic images (reference method).
+
+physics.md section 10 and issue 4. The periodic image above the top ``y``
+face slides along ``x`` with velocity ``gamma_dot L_y``: its x offset is
+``le_offset(t) = gamma_dot L_y t mod L_x``. A particle leaving through the
+top face re-enters at the bottom shifted by ``-le_offset`` in x with
+``v_x - gamma_dot L_y``; pairs across the face use the image offset and the
+image velocity shifted by ``gamma_dot L_y`` in the density, the forces and
+the stress (all handled by the engine once ``le_offset``/``le_dv`` are set).
+The steady state is simple shear ``vbar = (gamma_dot (y - y_c), 0, 0)``.
+
+Note: this module subclasses ``vrheo.simulation.Simulation`` (as asked by
+issue 4), i.e. ``flow`` imports ``simulation`` here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..simulation.simulation import Simulation
+
+
+class LeesEdwardsSimulation(Simulation):
+    """A ``Simulation`` with Lees-Edwards sliding boundaries at rate ``gamma_dot``.
+
+    Args:
+        state, fluid: as for ``Simulation``.
+        gamma_dot: shear rate [1/time] (flow x, gradient y).
+        add_profile: add the linear profile ``gamma_dot (y - L_y/2)`` to the
+            initial velocities (start in the steady state).
+        **kwargs: passed to ``Simulation`` (dt, seed, skin, ...); ``v_flow``
+            defaults to ``|gamma_dot| L_y / 2``.
+    """
+
+    def __init__(
+        self, state, fluid, gamma_dot: float, add_profile: bool = True, **kwargs
+    ) -> None:
+        if not math.isfinite(gamma_dot):
+            raise ConfigError("gamma_dot", gamma_dot, "a finite shear rate")
+        L_y = state.box.L3[1]
+        kwargs.setdefault("v_flow", abs(gamma_dot) * L_y / 2.0)
+        super().__init__(state, fluid, **kwargs)
+        self.gamma_dot = float(gamma_dot)
+        self.le_offset = 0.0
+        self.le_dv = self.gamma_dot * float(self.L[1])
+        self.y_centre = 0.5 * float(self.L[1])
+        if add_profile:
+            mob = self.state.frozen == 0
+            self.state.vel[mob] += self.streaming_velocity(self.state.pos[mob])
+        self.invalidate_forces()
+
+    def streaming_velocity(self, pos: np.ndarray) -> np.ndarray:
+        """Imposed field ``(gamma_dot (y - L_y/2), 0, 0)`` at positions (N,3)."""
+        out = np.zeros((pos.shape[0], 3))
+        out[:, 0] = self.gamma_dot * (pos[:, 1] - self.y_centre)
+        return out
+
+    @property
+    def velocity_gradient(self) -> np.ndarray:
+        """Imposed ``L`` (3,3): ``L_xy = gamma_dot``."""
+        L = np.zeros((3, 3))
+        L[0, 1] = self.gamma_dot
+        return L
+
+    def _advance_box(self, dt: float) -> None:
+        """Slide the top image: ``le_offset += gamma_dot L_y dt (mod L_x)``."""
+        Lx = float(self.L[0])
+        off = math.fmod(self.le_offset + self.le_dv * dt, Lx)
+        if off < 0.0:
+            off += Lx
+        self.le_offset = off
