@@ -1,0 +1,227 @@
+"""report.html: a self-contained page rebuilt from a run folder.
+
+Reads only the files of the run folder (config.resolved.toml, manifest.json,
+results.json, time_series.csv, profiles.h5, sweep_results.json) and never
+re-simulates. The figures are PNGs from :mod:`vrheo.analysis.plots`, embedded
+as base64 ``data:`` URIs, so the page can be mailed or archived alone.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io.checkpoint import atomic_write_text
+from ..io.outputs import (
+    CONFIG_NAME,
+    MANIFEST_NAME,
+    PROFILES_NAME,
+    REPORT_NAME,
+    RESULTS_NAME,
+    SERIES_NAME,
+    read_json,
+    read_profiles,
+    read_time_series,
+)
+from . import plots
+
+SWEEP_RESULTS_NAME = "sweep_results.json"
+
+_CSS = """
+body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;color:#222}
+table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;
+padding:3px 8px;font-size:90%}th{background:#eee}img{max-width:100%}
+code{background:#f4f4f4;padding:1px 3px}
+"""
+
+
+def format_value(value: float | None, error: float | None) -> str:
+    """``value ± error`` with the error to 2 significant digits."""
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    if error is None or not math.isfinite(error) or error <= 0:
+        return f"{value:.6g}"
+    digits = max(0, 1 - math.floor(math.log10(error)))
+    return f"{value:.{digits}f} ± {error:.2g}"
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out += _flatten(v, f"{prefix}{k}.")
+        else:
+            out.append((f"{prefix}{k}", v))
+    return out
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in header)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>"
+        for r in rows
+    )
+    return f"<table><tr>{h}</tr>{body}</table>"
+
+
+def _img(png: bytes, alt: str) -> str:
+    b64 = base64.b64encode(png).decode("ascii")
+    return f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}"></p>'
+
+
+def build_report(run_dir: str | Path) -> str:
+    """The HTML text of the report of ``run_dir``."""
+    run_dir = Path(run_dir)
+    parts: list[str] = []
+    cfg: dict[str, Any] = {}
+    if (run_dir / CONFIG_NAME).exists():
+        cfg = tomllib.loads((run_dir / CONFIG_NAME).read_text())
+    name = cfg.get("name", run_dir.name)
+    parts.append(f"<h1>vrheo report: {html.escape(str(name))}</h1>")
+    if cfg.get("description"):
+        parts.append(f"<p>{html.escape(cfg['description'])}</p>")
+    man = (
+        read_json(run_dir / MANIFEST_NAME) if (run_dir / MANIFEST_NAME).exists() else {}
+    )
+    res = read_json(run_dir / RESULTS_NAME) if (run_dir / RESULTS_NAME).exists() else {}
+    if man:
+        keys = (
+            "status",
+            "vrheo_version",
+            "git_hash",
+            "seed",
+            "threads",
+            "n_particles",
+            "n_steps",
+            "dt",
+            "started",
+            "resumed_at_steps",
+        )
+        parts.append("<h2>Provenance</h2>")
+        parts.append(
+            _table([[k, man.get(k, "")] for k in keys if k in man], ["key", "value"])
+        )
+    results = res.get("results", {})
+    if results:
+        parts.append("<h2>Results</h2>")
+        rows = [
+            [
+                k,
+                format_value(v.get("value"), v.get("error")),
+                v.get("unit", ""),
+                v.get("n_samples", ""),
+                v.get("description", ""),
+            ]
+            for k, v in results.items()
+        ]
+        parts.append(
+            _table(
+                rows,
+                ["quantity", "value ± standard error", "unit", "samples", "meaning"],
+            )
+        )
+        if not res.get("finished", True):
+            parts.append("<p><b>The run is not finished</b> (results so far).</p>")
+    if res.get("performance"):
+        parts.append("<h2>Performance</h2>")
+        parts.append(
+            _table(
+                [
+                    [k, f"{v:.4g}" if isinstance(v, float) else v]
+                    for k, v in res["performance"].items()
+                ],
+                ["key", "value"],
+            )
+        )
+    if res.get("derived"):
+        parts.append("<h2>Derived quantities</h2>")
+        parts.append(
+            _table([[k, v] for k, v in _flatten(res["derived"])], ["quantity", "value"])
+        )
+    eq = int(cfg.get("measurement", {}).get("equilibration", 0))
+    dim = int(cfg.get("geometry", {}).get("dim", 2))
+    if (run_dir / SERIES_NAME).exists():
+        series = read_time_series(run_dir / SERIES_NAME)
+        if series and series["step"].size:
+            cols = [c for c in series if c not in ("step", "time")]
+            parts.append("<h2>Time series</h2>")
+            parts.append(_img(plots.time_series_png(series, cols, eq), "time series"))
+            stress_cols = [
+                c for c in ("sigma_xy", "sigma_xx", "sigma_yy") if c in series
+            ]
+            parts.append("<h2>Stress probability densities</h2>")
+            parts.append(
+                _img(
+                    plots.stress_histogram_png(series, stress_cols, eq),
+                    "stress probability densities",
+                )
+            )
+    if (run_dir / PROFILES_NAME).exists():
+        prof, attrs = read_profiles(run_dir / PROFILES_NAME)
+        parts.append(f"<h2>Profiles across {html.escape(str(attrs.get('axis')))}</h2>")
+        parts.append(f"<p>{attrs.get('n_samples')} samples.</p>")
+        target = prof.get("target_velocity")
+        parts.append(
+            _img(
+                plots.profiles_png(prof, str(attrs.get("axis", "y")), dim, target),
+                "profiles",
+            )
+        )
+    if (run_dir / SWEEP_RESULTS_NAME).exists():
+        parts.append(_sweep_section(read_json(run_dir / SWEEP_RESULTS_NAME)))
+    if cfg:
+        parts.append("<h2>Configuration (resolved)</h2>")
+        parts.append(
+            _table([[k, json.dumps(v)] for k, v in _flatten(cfg)], ["key", "value"])
+        )
+    body = "\n".join(parts)
+    return (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
+        f"<title>vrheo: {html.escape(str(name))}</title><style>{_CSS}</style>"
+        f"</head><body>{body}</body></html>\n"
+    )
+
+
+def _sweep_section(sweep: dict[str, Any]) -> str:
+    parts = ["<h2>Sweep</h2>"]
+    table = sweep.get("table", [])
+    axes = list(sweep.get("axes", {}))
+    qty = sweep.get("main_quantity", "")
+    rows = []
+    for row in table:
+        r = [row.get("member", "")] + [row["overrides"].get(a, "") for a in axes]
+        v = row.get("results", {}).get(qty, {})
+        r.append(format_value(v.get("value"), v.get("error")))
+        rows.append(r)
+    parts.append(_table(rows, ["member", *axes, qty]))
+    curve = sweep.get("flow_curve")
+    if curve and len(curve.get("x", [])) > 0:
+        parts.append(
+            _img(
+                plots.flow_curve_png(
+                    np.asarray(curve["x"], dtype=float),
+                    np.asarray(curve["value"], dtype=float),
+                    np.asarray(curve["error"], dtype=float),
+                    curve.get("x_name", "rate"),
+                    curve.get("quantity", qty),
+                    curve.get("reference"),
+                ),
+                "flow curve",
+            )
+        )
+    return "\n".join(parts)
+
+
+def write_report(run_dir: str | Path) -> Path:
+    """Write ``run_dir/report.html`` (atomically) and return its path."""
+    run_dir = Path(run_dir)
+    path = run_dir / REPORT_NAME
+    atomic_write_text(path, build_report(run_dir))
+    return path

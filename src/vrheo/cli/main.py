@@ -1,0 +1,431 @@
+"""The ``vrheo`` command line: check, run, resume, report, sweep.
+
+Thin layer: parse the arguments, load the experiment file, call
+``vrheo.experiment``, print, and exit with a code:
+
+* 0: success;
+* 1: the simulation failed (e.g. it became unstable);
+* 2: bad input (a problem in the experiment file, one line per problem naming
+  the key, the value and what is allowed; an unusable run folder). Nothing is
+  written in that case.
+
+Usage::
+
+    vrheo check examples/simple_shear.toml
+    vrheo run examples/simple_shear.toml [--out DIR] [--steps N]
+    vrheo resume RUN_DIR
+    vrheo report RUN_DIR
+    vrheo sweep examples/flow_curve.toml [--out DIR] [--workers N]
+                [--scheduler ADDRESS]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+def _err(msg: str) -> None:
+    print(f"error: {msg}", file=sys.stderr)
+
+
+def _warn(msg: str) -> None:
+    print(f"warning: {msg}", file=sys.stderr)
+
+
+def _fmt(value: float, error: float | None) -> str:
+    from ..analysis.report import format_value
+
+    return format_value(value, error)
+
+
+# -- loading ------------------------------------------
+def _load(path: str, steps: int | None = None):
+    """Validated config (with --steps applied) or None after printing problems."""
+    from ..io.config import ConfigProblems, load_experiment, physics_warnings
+
+    try:
+        cfg = load_experiment(path)
+        if steps is not None:
+            if steps < 1:
+                from ..io.config import Problem
+
+                raise ConfigProblems(
+                    [Problem("--steps", steps, "an integer >= 1")], path
+                )
+            data = cfg.model_dump()
+            data["run"]["steps"] = int(steps)
+            data["run"]["time"] = None
+            eq = data["measurement"]["equilibration"]
+            if eq >= steps:  # a short trial run keeps the second half
+                data["measurement"]["equilibration"] = steps // 2
+            from ..io.config import validate_experiment
+
+            cfg = validate_experiment(data, Path(path).parent)
+    except ConfigProblems as exc:
+        for line in exc.lines():
+            _err(line)
+        return None
+    for w in physics_warnings(cfg):
+        _warn(w)
+    return cfg
+
+
+# -- progress display ------------------------------------------
+class _PlainProgress:
+    """One line per ~10 % of the run (for logs and pipes: no bar)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.next_fraction = 0.1
+
+    def __call__(self, p) -> None:
+        frac = p.step / max(p.end, 1)
+        if frac + 1e-12 < self.next_fraction and p.step < p.end:
+            return
+        while self.next_fraction <= frac + 1e-12:
+            self.next_fraction += 0.1
+        print(_progress_text(p, self.label), flush=True)
+
+    def close(self) -> None:
+        """Nothing to close."""
+
+
+def _progress_text(p, label: str = "") -> str:
+    eta = p.eta_s
+    eta_txt = f"{eta:.0f} s" if math.isfinite(eta) else "?"
+    est = ""
+    if p.estimate is not None:
+        name, v, e = p.estimate
+        est = f"  {name} = {_fmt(v, e)}"
+    return (
+        f"{label}step {p.step}/{p.end} ({100 * p.step / max(p.end, 1):.0f}%)  "
+        f"{p.steps_per_s:.0f} steps/s  ETA {eta_txt}{est}"
+    )
+
+
+class _RichProgress:
+    """A rich progress bar (interactive terminals)."""
+
+    def __init__(self, label: str) -> None:
+        from rich.progress import (
+            BarColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} steps"),
+            TextColumn("{task.fields[rate]}"),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[estimate]}"),
+        )
+        self.task = None
+        self.label = label
+        self.bar.start()
+
+    def __call__(self, p) -> None:
+        est = ""
+        if p.estimate is not None:
+            name, v, e = p.estimate
+            est = f"{name} = {_fmt(v, e)}"
+        rate = f"{p.steps_per_s:.0f} steps/s"
+        if self.task is None:
+            self.task = self.bar.add_task(
+                self.label, total=p.end, completed=p.step, rate=rate, estimate=est
+            )
+        else:
+            self.bar.update(self.task, completed=p.step, rate=rate, estimate=est)
+
+    def close(self) -> None:
+        """Stop the live display."""
+        self.bar.stop()
+
+
+def _progress(label: str):
+    if sys.stdout.isatty():
+        try:
+            return _RichProgress(label)
+        except ImportError:
+            pass
+    return _PlainProgress(label)
+
+
+# -- printing results ------------------------------------------
+def _print_results(payload: dict, run_dir: Path | None = None) -> None:
+    res = payload.get("results", {})
+    main = payload.get("main_quantity")
+    if run_dir is not None:
+        print(f"run folder: {run_dir}")
+    for k, v in res.items():
+        star = "  <- main" if k == main else ""
+        print(f"  {k:<14} = {_fmt(v['value'], v['error'])} {v.get('unit', '')}{star}")
+    perf = payload.get("performance", {})
+    if perf:
+        print(
+            f"  performance: {perf['steps_per_s']:.0f} steps/s, "
+            f"{perf['particle_steps_per_s']:.3g} particle-steps/s on "
+            f"{perf['threads']} thread(s)"
+        )
+
+
+def _print_derived(cfg, d) -> None:
+    print(f"experiment: {cfg.name}   ({d.dim}D)")
+    print(f"  kernel support h   = {d.h:g}   dx = {d.dx:g}   h/dx = {d.h / d.dx:g}")
+    print(f"  particle mass m    = {d.mass:.6g}")
+    print(
+        "  box                = "
+        + " x ".join(f"{x:g}" for x in d.box_lengths)
+        + "   core = "
+        + " x ".join(f"{x:g}" for x in d.core_lengths)
+    )
+    print(f"  particles N        = {d.n_particles}")
+    if d.region_counts is not None:
+        c = d.region_counts
+        print(
+            f"  N_core / N_bc / N_0 = {c['N_core']} / {c['N_bc']} / {c['N_0']}   "
+            f"overhead N_0/N_core = {c['buffer_overhead']:.3g}, "
+            f"(N_bc+N_0)/N_core = {c['total_overhead']:.3g}"
+        )
+    print(
+        f"  dt                 = {d.dt:.4g}   (recommended <= {d.dt_recommended:.4g}, "
+        f"stability limit {d.dt_stability:.4g})"
+    )
+    print(
+        f"  steps              = {d.n_steps}   simulated time = {d.simulated_time:.4g}"
+    )
+    if any(any(r) for r in d.gradient):
+        print(f"  velocity gradient L = {d.gradient}")
+    pe = f"{d.Pe:.4g}" if math.isfinite(d.Pe) else "inf (kT = 0)"
+    print(f"  U = {d.U:.4g}   Re = {d.Re:.4g}   Ma = {d.Ma:.4g}   Pe = {pe}")
+
+
+# -- commands ------------------------------------------
+def cmd_check(args) -> int:
+    """Validate a file and print the derived quantities without running."""
+    from ..errors import ConfigError
+    from ..experiment import derive
+
+    if args.sweep or _has_sweep(args.file):
+        return _check_sweep(args.file)
+    cfg = _load(args.file, args.steps)
+    if cfg is None:
+        return EXIT_BAD_INPUT
+    try:
+        d = derive(cfg)
+    except ConfigError as exc:
+        _err(f"{args.file}: {exc}")
+        return EXIT_BAD_INPUT
+    _print_derived(cfg, d)
+    print("ok: the file is valid")
+    return EXIT_OK
+
+
+def _has_sweep(path: str) -> bool:
+    from ..io.config import ConfigProblems, read_mapping
+
+    try:
+        return "sweep" in read_mapping(path)
+    except ConfigProblems:
+        return False
+
+
+def _check_sweep(path: str) -> int:
+    from ..io.config import ConfigProblems, load_sweep
+
+    try:
+        spec, members = load_sweep(path)
+    except ConfigProblems as exc:
+        for line in exc.lines():
+            _err(line)
+        return EXIT_BAD_INPUT
+    print(
+        f"sweep of {len(members)} members ({spec['mode']}, "
+        f"{spec['replicas']} replica(s)):"
+    )
+    for m in members:
+        print(f"  {m.name}")
+    print("ok: the sweep file is valid")
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    """Run an experiment file into a run folder."""
+    from ..errors import ConfigError, SimulationUnstable
+    from ..experiment import RunFolderError, start_run
+
+    cfg = _load(args.file, args.steps)
+    if cfg is None:
+        return EXIT_BAD_INPUT
+    out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    prog = _progress(f"{cfg.name} ")
+    try:
+        payload = start_run(cfg, out, progress=prog, overwrite=args.overwrite)
+    except (ConfigError, RunFolderError) as exc:
+        prog.close()
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    except SimulationUnstable as exc:
+        prog.close()
+        _err(f"the simulation became unstable: {exc}")
+        return EXIT_FAILED
+    prog.close()
+    _print_results(payload, out)
+    return EXIT_OK
+
+
+def cmd_resume(args) -> int:
+    """Continue a run folder from its last checkpoint."""
+    from ..errors import ConfigError, SimulationUnstable
+    from ..experiment import RunFolderError, resume_run
+    from ..io.config import ConfigProblems
+
+    prog = _progress(f"{Path(args.run_dir).name} ")
+    try:
+        payload = resume_run(args.run_dir, progress=prog)
+    except ConfigProblems as exc:
+        prog.close()
+        for line in exc.lines():
+            _err(line)
+        return EXIT_BAD_INPUT
+    except (ConfigError, RunFolderError) as exc:
+        prog.close()
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    except SimulationUnstable as exc:
+        prog.close()
+        _err(f"the simulation became unstable: {exc}")
+        return EXIT_FAILED
+    prog.close()
+    _print_results(payload, Path(args.run_dir))
+    return EXIT_OK
+
+
+def cmd_report(args) -> int:
+    """Rebuild report.html of a run (or sweep) folder."""
+    from ..analysis.report import write_report
+    from ..io.outputs import CONFIG_NAME
+
+    run_dir = Path(args.run_dir)
+    if not (
+        (run_dir / CONFIG_NAME).exists() or (run_dir / "sweep_results.json").exists()
+    ):
+        _err(f"{run_dir} is not a vrheo run or sweep folder")
+        return EXIT_BAD_INPUT
+    path = write_report(run_dir)
+    print(f"report: {path}")
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    """Run a sweep file's members in parallel on Dask and assemble the table."""
+    from ..experiment import RunFolderError, run_sweep
+    from ..io.config import ConfigProblems, load_sweep
+
+    try:
+        spec, members = load_sweep(args.file)
+    except ConfigProblems as exc:
+        for line in exc.lines():
+            _err(line)
+        return EXIT_BAD_INPUT
+    out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    try:
+        summary = run_sweep(
+            spec,
+            members,
+            out,
+            scheduler=args.scheduler,
+            n_workers=args.workers,
+            steps=args.steps,
+            log=print,
+        )
+    except RunFolderError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    failed = [r for r in summary["table"] if r.get("status") != "finished"]
+    qty = summary.get("main_quantity")
+    for r in summary["table"]:
+        v = r.get("results", {}).get(qty, {})
+        val = _fmt(v.get("value", math.nan), v.get("error")) if v else r.get("status")
+        print(f"  {r['member']:<32} {qty} = {val}")
+    print(f"sweep results: {out / 'sweep_results.json'}")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+# -- entry point ------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser."""
+    from .. import __version__
+
+    p = argparse.ArgumentParser(
+        prog="vrheo", description="vrheo, a virtual rheometer (SDPD)."
+    )
+    p.add_argument("--version", action="version", version=f"vrheo {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("check", help="validate a file, print derived quantities")
+    c.add_argument("file")
+    c.add_argument("--steps", type=int, default=None, help="override run.steps")
+    c.add_argument("--sweep", action="store_true", help="check a sweep file")
+    c.set_defaults(fn=cmd_check)
+
+    r = sub.add_parser("run", help="run an experiment file")
+    r.add_argument("file")
+    r.add_argument("--out", default=None, help="run folder (default runs/<name>)")
+    r.add_argument("--steps", type=int, default=None, help="override run.steps")
+    r.add_argument(
+        "--overwrite", action="store_true", help="replace an existing run folder"
+    )
+    r.set_defaults(fn=cmd_run)
+
+    s = sub.add_parser("resume", help="continue a run from its last checkpoint")
+    s.add_argument("run_dir")
+    s.set_defaults(fn=cmd_resume)
+
+    t = sub.add_parser("report", help="rebuild report.html of a run folder")
+    t.add_argument("run_dir")
+    t.set_defaults(fn=cmd_report)
+
+    w = sub.add_parser("sweep", help="run a sweep of experiments on Dask")
+    w.add_argument("file")
+    w.add_argument("--out", default=None, help="sweep folder (default runs/<name>)")
+    w.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running Dask scheduler (default: a local "
+        "cluster on this machine's cores)",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="workers of the local cluster (default: the cores)",
+    )
+    w.add_argument(
+        "--steps", type=int, default=None, help="override run.steps of every member"
+    )
+    w.set_defaults(fn=cmd_sweep)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``vrheo`` script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = lambda m, *a, **k: _warn(str(m))  # one line each
+        return int(args.fn(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,942 @@
+"""Experiment: a validated config turned into a running, measured simulation.
+
+``Experiment(cfg)`` builds the box, the particles, the fluid, the
+``Simulation`` and the operations (flow imposition, sampling, trajectory),
+then :meth:`Experiment.run_to` advances it in chunks (for progress display and
+checkpoints), and :meth:`Experiment.results` returns every reported quantity
+with its standard error. Configuration objects stop here: the engine only
+sees numbers and arrays (style guide, "configuration never reaches kernels").
+
+The measurement state (time series, profile sums) lives in plain NumPy arrays
+that go into the checkpoint next to ``Simulation.state_dict()``, so a resumed
+run reproduces the uninterrupted one bitwise (same seed, same thread count).
+
+Derived quantities (physics.md section 11 item 13, section 6): with ``U`` the
+largest imposed speed over the imposed region and ``l`` the core edge,
+``Re = rho0 U l / eta``, ``Ma = U / c``, ``Pe = h^(D-1) U eta / kT``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .geometry.box import Box
+from .geometry.lattice import lattice_positions, maxwell_boltzmann
+from .integrate.timestep import time_step_limits
+from .io.config import ExperimentConfig, resolve_dt
+from .measure.stress import PART_NAMES, BinGrid, ik_stress_sums
+from .measure.thermo import kinetic_temperature
+from .physics.fluid import SDPDFluid
+from .simulation.simulation import Simulation
+from .simulation.state import State
+
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+# -- derived quantities ------------------------------------------
+@dataclass(frozen=True)
+class Derived:
+    """Numbers implied by a config, computed without running."""
+
+    dim: int
+    h: float
+    dx: float
+    mass: float
+    box_lengths: list[float]
+    core_lengths: list[float]
+    n_particles: int
+    region_counts: dict[str, float] | None
+    dt: float
+    dt_recommended: float
+    dt_stability: float
+    n_steps: int
+    simulated_time: float
+    gradient: list[list[float]]
+    U: float
+    Re: float
+    Ma: float
+    Pe: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dict (for JSON and printing)."""
+        return asdict(self)
+
+
+def _flow_domain(cfg: ExperimentConfig):
+    """The flow package's FlowDomain for a boundary-driven flow, else None."""
+    g = cfg.geometry
+    if g.l_bc <= 0:
+        return None
+    try:
+        from .flow.domain import FlowDomain
+    except ImportError:  # the flow package is not there yet
+        return None
+    l = cfg.core_lengths
+    return FlowDomain(l if len(set(l)) > 1 else float(l[0]), g.l_bc, g.l_0, g.dx, g.dim)
+
+
+def derive(cfg: ExperimentConfig) -> Derived:
+    """Particle counts, time-step limits, Re, Ma, Pe of a config."""
+    g, fl = cfg.geometry, cfg.fluid
+    box = Box(tuple(cfg.box_lengths))
+    pos = lattice_positions(box, g.dx, g.lattice)
+    n = pos.shape[0]
+    mass = fl.rho0 * box.volume / n
+    U = cfg.max_flow_speed()
+    lim = time_step_limits(cfg.h, fl.c, fl.eta, fl.rho0, fl.kT, mass, U)
+    dt = cfg.run.dt if isinstance(cfg.run.dt, float) else lim.recommended
+    n_steps = cfg.n_steps(dt)
+    domain = _flow_domain(cfg)
+    counts = domain.counts(pos) if domain is not None else None
+    l_core = float(np.min(cfg.core_lengths))
+    return Derived(
+        dim=g.dim,
+        h=cfg.h,
+        dx=g.dx,
+        mass=mass,
+        box_lengths=cfg.box_lengths.tolist(),
+        core_lengths=cfg.core_lengths.tolist(),
+        n_particles=n,
+        region_counts=counts,
+        dt=dt,
+        dt_recommended=lim.recommended,
+        dt_stability=lim.stability,
+        n_steps=n_steps,
+        simulated_time=n_steps * dt,
+        gradient=cfg.gradient_tensor().tolist(),
+        U=U,
+        Re=fl.rho0 * U * l_core / fl.eta,
+        Ma=U / fl.c,
+        Pe=(cfg.h ** (g.dim - 1) * U * fl.eta / fl.kT) if fl.kT > 0 else math.inf,
+    )
+
+
+# -- statistics ------------------------------------------
+def mean_and_error(x: np.ndarray) -> tuple[float, float, float]:
+    """Mean, standard error and statistical inefficiency g of a time series.
+
+    ``se = std(x) sqrt(g / N)`` with ``g = 1 + 2 tau`` from pymbar's
+    ``timeseries.statistical_inefficiency`` (Chodera et al. 2007).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(x.mean())
+    if n < 4 or float(np.ptp(x)) == 0.0:
+        return mean, (math.nan if n < 2 else 0.0), 1.0
+    with contextlib.redirect_stderr(io.StringIO()):
+        from pymbar import timeseries
+
+        g = float(timeseries.statistical_inefficiency(x, fast=True))
+    g = max(g, 1.0)
+    return mean, float(x.std(ddof=1) * math.sqrt(g / n)), g
+
+
+# -- the measurement recorder ------------------------------------------
+class Recorder:
+    """Post-step sampler of the scalar time series and binned profiles.
+
+    Every ``period`` steps it records, over the measured region (the core
+    for a boundary-driven flow, else the whole box): the kinetic temperature
+    of the peculiar velocities ``v - v_bar(r)``, the mean mass density, the
+    region's IK stress tensor (physics.md 7, by ``vrheo.measure.stress``) and,
+    after the equilibration steps, sums for the profiles across
+    ``profile_axis`` (number density, velocity, temperature, stress).
+    """
+
+    def __init__(
+        self,
+        period: int,
+        start: int,
+        dim: int,
+        region: tuple[np.ndarray, np.ndarray],
+        bins: int,
+        axis: int,
+        streaming: Callable[[np.ndarray], np.ndarray] | None,
+    ) -> None:
+        self.period = int(period)
+        self.start = int(start)
+        self.dim = dim
+        self.lo, self.hi = (np.asarray(r, dtype=np.float64) for r in region)
+        self.axis = axis
+        self.nbins = int(bins)
+        self.streaming = streaming
+        self.columns = self.column_names(dim)
+        self.rows: list[list[float]] = []
+        self.grid: BinGrid | None = None
+        nb = self.nbins
+        self.prof_count = np.zeros(nb)
+        self.prof_mass = np.zeros(nb)
+        self.prof_mom = np.zeros((nb, 3))
+        self.prof_ke = np.zeros(nb)
+        self.prof_stress = np.zeros((nb, len(PART_NAMES), 3, 3))
+        self.prof_samples = 0
+
+    @staticmethod
+    def column_names(dim: int) -> list[str]:
+        """Time-series columns."""
+        comps = ["xx", "yy", "xy", "yx"] + (["zz", "xz", "yz"] if dim == 3 else [])
+        return ["step", "time", "kT", "rho", "p_eos"] + [f"sigma_{c}" for c in comps]
+
+    def attach(self, sim: Simulation) -> None:
+        """Bin grid over the measured region, ``bins`` slabs along ``axis``."""
+        bins = [1, 1, 1][: self.dim]
+        bins[self.axis] = self.nbins
+        self.grid = BinGrid(sim.L, self.dim, (self.lo, self.hi), bins)
+
+    def _mask(self, pos: np.ndarray) -> np.ndarray:
+        D = self.dim
+        return np.all((pos[:, :D] >= self.lo[:D]) & (pos[:, :D] < self.hi[:D]), axis=1)
+
+    def __call__(self, sim: Simulation) -> None:
+        """Record the sample of the current completed step."""
+        st = sim.state
+        D = self.dim
+        mob = (st.frozen == 0) & self._mask(st.pos)
+        vbar = self.streaming(st.pos) if self.streaming is not None else None
+        kT = kinetic_temperature(st.vel, st.mass, D, mob, vbar)
+        rho = float(np.mean(st.mass[mob] * st.d[mob])) if mob.any() else math.nan
+        p_eos = float(np.mean(st.p[mob])) if mob.any() else math.nan
+        sums = ik_stress_sums(sim, self.grid, self.streaming)  # (nb, parts, 3, 3)
+        sigma = -sums.sum(axis=(0, 1)) / self.grid.volume
+        comps = [(0, 0), (1, 1), (0, 1), (1, 0)]
+        if D == 3:
+            comps += [(2, 2), (0, 2), (1, 2)]
+        self.rows.append(
+            [float(st.step), st.time, kT, rho, p_eos] + [sigma[a, b] for a, b in comps]
+        )
+        if st.step <= self.start:
+            return
+        # profiles (after equilibration)
+        ax = self.axis
+        w = (self.hi[ax] - self.lo[ax]) / self.nbins
+        k = np.floor((st.pos[mob, ax] - self.lo[ax]) / w).astype(np.int64)
+        k = np.clip(k, 0, self.nbins - 1)
+        m = st.mass[mob]
+        v = st.vel[mob]
+        vpec = v - vbar[mob] if vbar is not None else v
+        self.prof_count += np.bincount(k, minlength=self.nbins)
+        self.prof_mass += np.bincount(k, weights=m, minlength=self.nbins)
+        for c in range(3):
+            self.prof_mom[:, c] += np.bincount(
+                k, weights=m * v[:, c], minlength=self.nbins
+            )
+        ke = (m[:, None] * vpec[:, :D] ** 2).sum(axis=1)
+        self.prof_ke += np.bincount(k, weights=ke, minlength=self.nbins)
+        self.prof_stress += -sums / self.grid.bin_volume
+        self.prof_samples += 1
+
+    # -- access ---------------------------------------------------------------------
+    def series(self) -> dict[str, np.ndarray]:
+        """Time series columns (all samples, equilibration included)."""
+        arr = np.array(self.rows, dtype=np.float64).reshape(-1, len(self.columns))
+        return {c: arr[:, i] for i, c in enumerate(self.columns)}
+
+    def production(self) -> dict[str, np.ndarray]:
+        """Time series after the equilibration steps."""
+        s = self.series()
+        keep = s["step"] > self.start
+        return {k: v[keep] for k, v in s.items()}
+
+    def profiles(self) -> dict[str, np.ndarray]:
+        """Time-averaged profiles across the axis (after equilibration)."""
+        nb = self.nbins
+        ax = self.axis
+        edges = np.linspace(self.lo[ax], self.hi[ax], nb + 1)
+        ns = max(self.prof_samples, 1)
+        vol = self.grid.bin_volume if self.grid is not None else math.nan
+        cnt = np.where(self.prof_count > 0, self.prof_count, np.nan)
+        out = {
+            "bin_edges": edges,
+            "bin_centres": 0.5 * (edges[1:] + edges[:-1]),
+            "number_density": self.prof_count / ns / vol,
+            "mass_density": self.prof_mass / ns / vol,
+            "velocity": self.prof_mom
+            / np.where(self.prof_mass > 0, self.prof_mass, np.nan)[:, None],
+            "kT": self.prof_ke / (self.dim * cnt),
+            "stress": self.prof_stress / ns,
+        }
+        return out
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Arrays of the measurement state (for checkpoints)."""
+        return {
+            "meas/rows": np.array(self.rows, dtype=np.float64).reshape(
+                -1, len(self.columns)
+            ),
+            "meas/prof_count": self.prof_count,
+            "meas/prof_mass": self.prof_mass,
+            "meas/prof_mom": self.prof_mom,
+            "meas/prof_ke": self.prof_ke,
+            "meas/prof_stress": self.prof_stress,
+            "meas/prof_samples": np.array(self.prof_samples, dtype=np.int64),
+        }
+
+    def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.rows = [list(r) for r in np.asarray(d["meas/rows"]).tolist()]
+        for name in ("prof_count", "prof_mass", "prof_mom", "prof_ke", "prof_stress"):
+            setattr(self, name, np.array(d[f"meas/{name}"], dtype=np.float64))
+        self.prof_samples = int(d["meas/prof_samples"])
+
+
+class TrajectoryOp:
+    """Post-step operation appending a GSD frame every ``period`` steps."""
+
+    def __init__(self, writer, period: int) -> None:
+        self.writer = writer
+        self.period = int(period)
+
+    def __call__(self, sim: Simulation) -> None:
+        """Write the frame."""
+        self.writer.append(sim.state)
+
+
+# -- the experiment ------------------------------------------
+@dataclass
+class Progress:
+    """What a progress display shows."""
+
+    step: int
+    end: int
+    elapsed: float
+    steps_per_s: float
+    estimate: tuple[str, float, float] | None = None
+    extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def eta_s(self) -> float:
+        """Estimated remaining wall time [s]."""
+        return (
+            (self.end - self.step) / self.steps_per_s if self.steps_per_s else math.nan
+        )
+
+
+def _set_threads(threads: int | None) -> int:
+    import numba
+
+    cap = int(numba.config.NUMBA_NUM_THREADS)
+    n = cap if threads is None else int(threads)
+    if n > cap:
+        warnings.warn(
+            f"run.threads = {n} exceeds NUMBA_NUM_THREADS = {cap}; using {cap}",
+            stacklevel=3,
+        )
+        n = cap
+    numba.set_num_threads(n)
+    return n
+
+
+class Experiment:
+    """A runnable experiment built from an :class:`ExperimentConfig`.
+
+    Args:
+        cfg: the validated config.
+        run_dir: folder for the trajectory (None: no trajectory is written).
+
+    Raises:
+        ConfigError: the engine refused a value (e.g. a dt above the limit).
+    """
+
+    def __init__(self, cfg: ExperimentConfig, run_dir=None) -> None:
+        self.cfg = cfg
+        self.derived = derive(cfg)
+        self.threads = _set_threads(cfg.run.threads)
+        g, fl = cfg.geometry, cfg.fluid
+        self.fluid = SDPDFluid(
+            dim=g.dim,
+            h=cfg.h,
+            rho0=fl.rho0,
+            c=fl.c,
+            eta=fl.eta,
+            kT=fl.kT,
+            pb=fl.pb,
+            zeta=fl.zeta,
+            noise=fl.noise,
+        )
+        self.domain = None
+        self.streaming = None
+        self.flow_ops: list[object] = []
+        state = self._initial_state()
+        with warnings.catch_warnings():
+            # the config layer already warned about dt, with the reason
+            warnings.simplefilter("ignore")
+            self.sim = Simulation(
+                state,
+                self.fluid,
+                dt=resolve_dt(cfg),
+                seed=cfg.run.seed,
+                v_flow=self.derived.U,
+                force_dt=cfg.run.force_dt,
+            )
+        for op in self.flow_ops:
+            self.sim.add(op)
+        lo, hi = self._measured_region()
+        m = cfg.measurement
+        self.recorder = Recorder(
+            m.sample_every,
+            m.equilibration,
+            g.dim,
+            (lo, hi),
+            m.bins,
+            AXES[m.profile_axis],
+            self.streaming,
+        )
+        self.sim.add(self.recorder)
+        self.n_steps = self.derived.n_steps
+        self.trajectory = None
+        if run_dir is not None and cfg.output.trajectory_every > 0:
+            from .io.outputs import TRAJECTORY_NAME, TrajectoryWriter
+
+            self.trajectory = TrajectoryWriter(
+                run_dir / TRAJECTORY_NAME, g.dim, cfg.box_lengths
+            )
+            self.sim.add(TrajectoryOp(self.trajectory, cfg.output.trajectory_every))
+        self.wall_time = 0.0
+        self.steps_timed = 0
+
+    # -- building ------------------------------------------------------------------
+    def _initial_state(self) -> State:
+        cfg = self.cfg
+        g = cfg.geometry
+        flow = cfg.flow
+        if flow.preset == "none" and flow.field_file is None:
+            box = Box(tuple(cfg.box_lengths))
+            pos = lattice_positions(box, g.dx, g.lattice)
+            n = pos.shape[0]
+            mass = self.fluid.rho0 * box.volume / n
+            vel = maxwell_boltzmann(n, g.dim, self.fluid.kT, mass, cfg.run.seed)
+            return State(box, pos, vel, mass=mass)
+        raise ConfigError(
+            "flow.preset",
+            flow.preset if flow.field_file is None else "field_file",
+            "'none': imposed flows need the flow package (vrheo.flow), not "
+            "available in this build",
+        )
+
+    def _measured_region(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.domain is not None:
+            return self.domain.core_lo.copy(), self.domain.core_hi.copy()
+        lo = np.zeros(3)
+        hi = np.ones(3)
+        hi[: self.cfg.geometry.dim] = self.cfg.box_lengths
+        return lo, hi
+
+    # -- running ----------------------------------------------------------------------
+    @property
+    def step(self) -> int:
+        """Completed steps."""
+        return self.sim.state.step
+
+    def run_to(
+        self,
+        end: int | None = None,
+        progress: Callable[[Progress], None] | None = None,
+        checkpoint: Callable[[Experiment], None] | None = None,
+        progress_interval: float = 0.5,
+    ) -> None:
+        """Advance to step ``end`` (default: the configured length).
+
+        Calls ``checkpoint(self)`` after every multiple of
+        ``run.checkpoint_every`` and ``progress(Progress)`` about every
+        ``progress_interval`` seconds. Chunking does not change the
+        trajectory: operations fire on ``step % period``.
+        """
+        end = self.n_steps if end is None else int(end)
+        every = self.cfg.run.checkpoint_every
+        chunk = 10
+        t_start = time.perf_counter()
+        last_report = t_start
+        while self.step < end:
+            target = min(end, self.step + chunk)
+            if every:
+                target = min(target, (self.step // every + 1) * every)
+            n = target - self.step
+            t0 = time.perf_counter()
+            self.sim.run(n)
+            dt_wall = time.perf_counter() - t0
+            self.wall_time += dt_wall
+            self.steps_timed += n
+            # aim at a chunk of ~progress_interval seconds
+            rate = n / dt_wall if dt_wall > 0 else 1e6
+            chunk = int(min(max(1, rate * progress_interval), 100_000))
+            if every and self.step % every == 0 and checkpoint is not None:
+                checkpoint(self)
+            now = time.perf_counter()
+            if progress is not None and (
+                now - last_report >= progress_interval or self.step >= end
+            ):
+                last_report = now
+                progress(
+                    Progress(
+                        step=self.step,
+                        end=end,
+                        elapsed=now - t_start,
+                        steps_per_s=self.steps_timed / max(self.wall_time, 1e-12),
+                        estimate=self.main_estimate(),
+                    )
+                )
+
+    # -- results -----------------------------------------------------------------------
+    def main_quantity(self) -> tuple[str, str]:
+        """(name, unit) of the headline quantity of this experiment."""
+        return "kT", "energy"
+
+    def main_estimate(self) -> tuple[str, float, float] | None:
+        """The headline quantity's current mean and error, or None (no data)."""
+        name, _ = self.main_quantity()
+        res = self.results(include_performance=False)
+        if name not in res or not math.isfinite(res[name]["value"]):
+            return None
+        return name, res[name]["value"], res[name]["error"]
+
+    def results(self, include_performance: bool = True) -> dict[str, Any]:
+        """Every reported quantity: ``{name: {value, error, unit, n_samples, g}}``."""
+        prod = self.recorder.production()
+        D = self.cfg.geometry.dim
+        out: dict[str, Any] = {}
+
+        def put(name: str, series: np.ndarray, unit: str, doc: str) -> None:
+            mean, err, g = mean_and_error(series)
+            out[name] = {
+                "value": mean,
+                "error": err,
+                "unit": unit,
+                "n_samples": int(np.asarray(series).size),
+                "statistical_inefficiency": g,
+                "description": doc,
+            }
+
+        if prod["step"].size == 0:
+            return out
+        stress_unit = "force/length" if D == 2 else "force/length^2"
+        put("kT", prod["kT"], "energy", "kinetic temperature of peculiar velocities")
+        put("rho", prod["rho"], "mass/length^D", "mean mass density m d_i")
+        put("p_eos", prod["p_eos"], stress_unit, "mean Tait pressure p_i")
+        trace = sum(prod[f"sigma_{c * 2}"] for c in "xyz"[:D])
+        put("pressure", -trace / D, stress_unit, "virial pressure -tr(sigma)/D")
+        for c in ["xx", "yy", "xy"] + (["zz"] if D == 3 else []):
+            put(
+                f"sigma_{c}",
+                prod[f"sigma_{c}"],
+                stress_unit,
+                f"IK stress component {c} of the measured region",
+            )
+        if include_performance and self.steps_timed:
+            rate = self.steps_timed / max(self.wall_time, 1e-12)
+            out["performance"] = {
+                "steps_per_s": rate,
+                "particle_steps_per_s": rate * self.sim.state.n,
+                "threads": self.threads,
+                "wall_time_s": self.wall_time,
+            }
+        return out
+
+    # -- restart -----------------------------------------------------------------------
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Simulation and measurement arrays (exact restart)."""
+        d = {f"sim/{k}": v for k, v in self.sim.state_dict().items()}
+        d.update(self.recorder.state_dict())
+        return d
+
+    def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.sim.load_state_dict(
+            {k[4:]: v for k, v in d.items() if k.startswith("sim/")}
+        )
+        self.recorder.load_state_dict(d)
+
+
+# -- run folders ------------------------------------------
+class RunFolderError(Exception):
+    """A run folder cannot be used (exists already, not a run, incomplete)."""
+
+
+def _write_checkpoint(exp: Experiment, run_dir, config_text: str) -> None:
+    from .io.checkpoint import save_checkpoint
+
+    save_checkpoint(
+        run_dir,
+        exp.step,
+        exp.state_dict(),
+        config_text,
+        keep=exp.cfg.output.keep_checkpoints,
+    )
+    # the partial outputs go with each checkpoint (a killed run still shows them)
+    _write_outputs(exp, run_dir, final=False)
+
+
+def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
+    from .io.outputs import (
+        PROFILES_NAME,
+        RESULTS_NAME,
+        SERIES_NAME,
+        write_json,
+        write_profiles,
+        write_time_series,
+    )
+
+    cfg = exp.cfg
+    res = exp.results()
+    main, unit = exp.main_quantity()
+    payload = {
+        "experiment": cfg.name,
+        "finished": final,
+        "step": exp.step,
+        "n_steps": exp.n_steps,
+        "time": exp.sim.state.time,
+        "dt": exp.sim.dt,
+        "main_quantity": main,
+        "results": {k: v for k, v in res.items() if k != "performance"},
+        "performance": res.get("performance", {}),
+        "derived": exp.derived.as_dict(),
+    }
+    write_json(run_dir / RESULTS_NAME, payload)
+    if cfg.output.time_series:
+        write_time_series(run_dir / SERIES_NAME, exp.recorder.series())
+    if cfg.output.profiles and exp.recorder.prof_samples > 0:
+        prof = exp.recorder.profiles()
+        attrs = {
+            "axis": cfg.measurement.profile_axis,
+            "n_samples": exp.recorder.prof_samples,
+            "stress_parts": ",".join(PART_NAMES),
+            "region_lo": exp.recorder.lo[: cfg.geometry.dim],
+            "region_hi": exp.recorder.hi[: cfg.geometry.dim],
+            "step": exp.step,
+        }
+        write_profiles(run_dir / PROFILES_NAME, prof, attrs)
+    return payload
+
+
+def _finish(exp: Experiment, run_dir, config_text: str) -> dict[str, Any]:
+    from .io.outputs import MANIFEST_NAME, read_json, write_json
+
+    payload = _write_outputs(exp, run_dir, final=True)
+    np.savez(run_dir / "final_state.npz", **exp.state_dict())
+    man = read_json(run_dir / MANIFEST_NAME)
+    man["status"] = "finished"
+    man["finished_step"] = exp.step
+    write_json(run_dir / MANIFEST_NAME, man)
+    if exp.cfg.output.report:
+        from .analysis.report import write_report
+
+        write_report(run_dir)
+    return payload
+
+
+def prepare_run_dir(run_dir, overwrite: bool = False):
+    """Check that ``run_dir`` can receive a new run (does not create it)."""
+    import shutil
+    from pathlib import Path
+
+    from .io.outputs import MANIFEST_NAME
+
+    run_dir = Path(run_dir)
+    if run_dir.exists() and any(run_dir.iterdir()):
+        if not overwrite:
+            raise RunFolderError(
+                f"run folder {run_dir} exists and is not empty: choose another "
+                "--out, pass --overwrite, or continue it with `vrheo resume`"
+            )
+        if not (run_dir / MANIFEST_NAME).exists():
+            raise RunFolderError(
+                f"--overwrite refused: {run_dir} is not a vrheo run folder "
+                f"(no {MANIFEST_NAME})"
+            )
+        shutil.rmtree(run_dir)
+    return run_dir
+
+
+def start_run(
+    cfg: ExperimentConfig,
+    run_dir,
+    progress: Callable[[Progress], None] | None = None,
+    overwrite: bool = False,
+) -> dict[str, Any]:
+    """Build the experiment, create ``run_dir``, run it to the end, write outputs.
+
+    Everything that can fail on the input (validation, the engine's checks)
+    happens before the folder is created, so a refused run leaves nothing.
+    """
+    from pathlib import Path
+
+    from .io.checkpoint import atomic_write_text
+    from .io.config import dumps_toml
+    from .io.outputs import CONFIG_NAME, MANIFEST_NAME, provenance, write_json
+
+    run_dir = prepare_run_dir(Path(run_dir), overwrite)
+    exp = Experiment(cfg, run_dir=run_dir)  # may raise ConfigError: no folder yet
+    config_text = dumps_toml(cfg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / CONFIG_NAME, config_text)
+    man = provenance(cfg.run.seed, exp.threads)
+    man.update(
+        {
+            "status": "running",
+            "n_steps": exp.n_steps,
+            "dt": exp.sim.dt,
+            "n_particles": exp.sim.state.n,
+        }
+    )
+    write_json(run_dir / MANIFEST_NAME, man)
+    if exp.trajectory is not None:
+        exp.trajectory.append(exp.sim.state)  # frame 0
+    exp.run_to(
+        progress=progress,
+        checkpoint=lambda e: _write_checkpoint(e, run_dir, config_text),
+    )
+    return _finish(exp, run_dir, config_text)
+
+
+def load_run_config(run_dir) -> ExperimentConfig:
+    """The resolved config of a run folder."""
+    from pathlib import Path
+
+    from .io.config import load_experiment
+    from .io.outputs import CONFIG_NAME
+
+    path = Path(run_dir) / CONFIG_NAME
+    if not path.exists():
+        raise RunFolderError(f"{run_dir} is not a vrheo run folder (no {CONFIG_NAME})")
+    return load_experiment(path)
+
+
+def resume_run(
+    run_dir, progress: Callable[[Progress], None] | None = None
+) -> dict[str, Any]:
+    """Continue ``run_dir`` from its newest checkpoint to the configured end.
+
+    The result equals the uninterrupted run bitwise (same thread count). A run
+    without a checkpoint restarts from step 0; a finished run is left as is.
+    """
+    from pathlib import Path
+
+    from .io.checkpoint import latest_checkpoint, load_checkpoint
+    from .io.config import dumps_toml
+    from .io.outputs import MANIFEST_NAME, RESULTS_NAME, read_json, write_json
+
+    run_dir = Path(run_dir)
+    cfg = load_run_config(run_dir)
+    man_path = run_dir / MANIFEST_NAME
+    man = read_json(man_path) if man_path.exists() else {}
+    if man.get("status") == "finished" and (run_dir / RESULTS_NAME).exists():
+        return read_json(run_dir / RESULTS_NAME)
+    exp = Experiment(cfg, run_dir=run_dir)
+    config_text = dumps_toml(cfg)
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is not None:
+        arrays, saved_text = load_checkpoint(ckpt)
+        if saved_text != config_text:
+            raise RunFolderError(
+                f"{ckpt} was written for another config than "
+                f"{run_dir}/config.resolved.toml"
+            )
+        exp.load_state_dict(arrays)
+    if exp.trajectory is not None:
+        exp.trajectory.truncate(exp.step)
+    resumes = man.get("resumed_at_steps", [])
+    man.update({"status": "running", "resumed_at_steps": [*resumes, exp.step]})
+    write_json(man_path, man)
+    exp.run_to(
+        progress=progress,
+        checkpoint=lambda e: _write_checkpoint(e, run_dir, config_text),
+    )
+    return _finish(exp, run_dir, config_text)
+
+
+# -- sweeps ------------------------------------------
+def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
+    """Run (or resume, or skip when finished) one sweep member; Dask task.
+
+    Returns ``{"member", "status", "results", "main_quantity", "error"}``.
+    """
+    from pathlib import Path
+
+    from .io.checkpoint import latest_checkpoint
+    from .io.config import validate_experiment
+    from .io.outputs import MANIFEST_NAME, RESULTS_NAME, read_json
+
+    run_dir = Path(run_dir)
+    name = run_dir.name
+    try:
+        man = (
+            read_json(run_dir / MANIFEST_NAME)
+            if (run_dir / MANIFEST_NAME).exists()
+            else {}
+        )
+        if man.get("status") == "finished" and (run_dir / RESULTS_NAME).exists():
+            payload = read_json(run_dir / RESULTS_NAME)
+            status = "finished"
+        elif latest_checkpoint(run_dir) is not None:
+            payload = resume_run(run_dir)
+            status = "finished"
+        else:
+            cfg = validate_experiment(config)
+            payload = start_run(cfg, run_dir, overwrite=True)
+            status = "finished"
+    except Exception as exc:  # a failed member must not sink the sweep
+        return {
+            "member": name,
+            "status": "failed",
+            "error": f"{type(exc).__name__}: {exc}",
+            "results": {},
+            "main_quantity": None,
+        }
+    return {
+        "member": name,
+        "status": status,
+        "results": payload.get("results", {}),
+        "main_quantity": payload.get("main_quantity"),
+        "error": None,
+    }
+
+
+def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
+    """Replica-averaged main quantity against the first numeric sweep axis."""
+    axes = list(spec["axes"])
+    if not axes or qty is None:
+        return None
+    x_name = next(
+        (a for a in axes if all(isinstance(v, int | float) for v in spec["axes"][a])),
+        None,
+    )
+    if x_name is None:
+        return None
+    groups: dict[float, list[tuple[float, float]]] = {}
+    for row in table:
+        v = row.get("results", {}).get(qty)
+        if row.get("status") != "finished" or not v:
+            continue
+        groups.setdefault(float(row["overrides"][x_name]), []).append(
+            (v["value"], v["error"])
+        )
+    xs = sorted(groups)
+    vals, errs, nrep = [], [], []
+    for x in xs:
+        arr = np.array(groups[x], dtype=np.float64)
+        n = len(arr)
+        vals.append(float(arr[:, 0].mean()))
+        # independent replicas: error of the mean of n estimates
+        e_in = float(np.sqrt(np.nansum(arr[:, 1] ** 2)) / n)
+        e_out = float(arr[:, 0].std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
+        errs.append(max(e_in, e_out))
+        nrep.append(n)
+    return {
+        "x_name": x_name,
+        "x": xs,
+        "value": vals,
+        "error": errs,
+        "replicas": nrep,
+        "quantity": qty,
+    }
+
+
+def run_sweep(
+    spec: dict[str, Any],
+    members: list,
+    out_dir,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    steps: int | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run sweep members in parallel on Dask; write ``sweep_results.json``.
+
+    Args:
+        spec: the sweep spec of ``load_sweep`` (mode, replicas, axes).
+        members: the ``SweepMember`` list of ``load_sweep``.
+        out_dir: sweep folder; member ``k`` runs in ``out_dir/members/<name>``.
+        scheduler: address of an existing Dask scheduler (``tcp://host:8786``);
+            default a ``LocalCluster`` of ``n_workers`` single-threaded worker
+            processes (default: the machine's cores).
+        steps: override ``run.steps`` of every member (trial runs).
+
+    Members whose folder holds a finished run are not rerun; interrupted ones
+    resume from their last checkpoint. Each member runs with ``run.threads``
+    (default 1: the parallelism is across members).
+    """
+    import os
+    from pathlib import Path
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    from .io.outputs import write_json
+
+    log = log or (lambda s: None)
+    out_dir = Path(out_dir)
+    (out_dir / "members").mkdir(parents=True, exist_ok=True)
+    tasks = []
+    for m in members:
+        d = m.config.model_dump()
+        if d["run"]["threads"] is None:
+            d["run"]["threads"] = 1
+        if steps is not None:
+            d["run"]["steps"], d["run"]["time"] = int(steps), None
+            if d["measurement"]["equilibration"] >= steps:
+                d["measurement"]["equilibration"] = int(steps) // 2
+        tasks.append((m, d, str(out_dir / "members" / m.name)))
+    cluster = None
+    if scheduler is None:
+        n = n_workers or os.cpu_count() or 1
+        n = max(1, min(n, len(tasks)))
+        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+        log(f"local Dask cluster: {n} worker(s)")
+    else:
+        client = Client(scheduler)
+        log(f"Dask scheduler {scheduler}")
+    rows: dict[str, dict[str, Any]] = {}
+    try:
+        futures = {
+            client.submit(
+                run_sweep_member,
+                d,
+                path,
+                key=f"vrheo-{m.name}-{os.getpid()}",
+                pure=False,
+            ): m
+            for m, d, path in tasks
+        }
+        for fut in as_completed(futures):
+            m = futures[fut]
+            r = fut.result()
+            r["overrides"] = m.overrides
+            r["replica"] = m.replica
+            rows[m.name] = r
+            log(
+                f"member {m.name}: {r['status']}"
+                + (f" ({r['error']})" if r.get("error") else "")
+            )
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    table = [rows[m.name] for m in members if m.name in rows]
+    qty = next((r["main_quantity"] for r in table if r.get("main_quantity")), None)
+    summary = {
+        "mode": spec["mode"],
+        "replicas": spec["replicas"],
+        "axes": spec["axes"],
+        "main_quantity": qty,
+        "table": table,
+        "flow_curve": _flow_curve(spec, table, qty),
+    }
+    write_json(out_dir / "sweep_results.json", summary)
+    from .analysis.report import write_report
+
+    write_report(out_dir)
+    return summary

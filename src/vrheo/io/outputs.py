@@ -1,0 +1,227 @@
+"""The run folder: provenance, results, time series, profiles, trajectory.
+
+Layout of ``RUN_DIR``::
+
+    config.resolved.toml   every key of the experiment with its value
+    manifest.json          seed, package/numba/numpy versions, git hash,
+                           thread count, command line, start time, status
+    results.json           every reported quantity: value, standard error, unit
+    time_series.csv        one row per sample (step, time, kT, ...)
+    profiles.h5            binned profiles (HDF5; datasets with attributes)
+    trajectory.gsd         frames (GSD, HOOMD schema; OVITO opens it)
+    checkpoints/           exact-restart checkpoints (vrheo.io.checkpoint)
+    report.html            self-contained report (vrheo.analysis.report)
+
+Small text files are written atomically (temp file + fsync + os.replace), so
+a killed run never leaves a torn results.json or CSV.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .checkpoint import _default_mode, atomic_write_text
+
+CONFIG_NAME = "config.resolved.toml"
+MANIFEST_NAME = "manifest.json"
+RESULTS_NAME = "results.json"
+SERIES_NAME = "time_series.csv"
+PROFILES_NAME = "profiles.h5"
+TRAJECTORY_NAME = "trajectory.gsd"
+REPORT_NAME = "report.html"
+
+
+def git_hash(path: str | Path | None = None) -> str | None:
+    """The git commit of the vrheo source tree (with ``-dirty``), or None."""
+    here = Path(path) if path is not None else Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(here), "describe", "--always", "--dirty", "--abbrev=40"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def provenance(seed: int, threads: int) -> dict[str, Any]:
+    """Versions, git hash, thread count, host and command line of this process."""
+    import numba
+
+    from .. import __version__
+
+    return {
+        "vrheo_version": __version__,
+        "git_hash": git_hash(),
+        "seed": int(seed),
+        "threads": int(threads),
+        "numba_version": numba.__version__,
+        "numpy_version": np.__version__,
+        "python_version": platform.python_version(),
+        "platform": platform.platform(),
+        "command": sys.argv,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def write_json(path: str | Path, data: Any) -> None:
+    """Atomic JSON write (NaN written as null)."""
+    atomic_write_text(path, json.dumps(_jsonable(data), indent=2) + "\n")
+
+
+def read_json(path: str | Path) -> Any:
+    """Read a JSON file."""
+    return json.loads(Path(path).read_text())
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        v = float(x)
+        return v if np.isfinite(v) else None
+    return x
+
+
+def write_time_series(path: str | Path, columns: dict[str, np.ndarray]) -> None:
+    """Atomic CSV: a header of the column names, one row per sample (repr floats)."""
+    names = list(columns)
+    n = len(next(iter(columns.values()))) if columns else 0
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    cols = [np.asarray(columns[k]) for k in names]
+    for r in range(n):
+        w.writerow([repr(c[r].item()) for c in cols])
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_time_series(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a time-series CSV back into float columns."""
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        return {}
+    names, body = rows[0], rows[1:]
+    data = np.array(body, dtype=np.float64).reshape(len(body), len(names))
+    return {k: data[:, i] for i, k in enumerate(names)}
+
+
+def write_profiles(
+    path: str | Path, profiles: dict[str, np.ndarray], attrs: dict[str, Any]
+) -> None:
+    """HDF5 file of binned profiles (h5py), written to a temp name then renamed.
+
+    ``profiles`` maps dataset names (may contain ``/`` for groups) to arrays;
+    ``attrs`` go to the root (units, bin axis, sample counts).
+    """
+    import h5py
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with h5py.File(tmp, "w") as f:
+        for k, v in attrs.items():
+            f.attrs[k] = v if not isinstance(v, dict) else json.dumps(v)
+        for name, arr in profiles.items():
+            f.create_dataset(name, data=np.asarray(arr))
+        f.flush()
+    _default_mode(tmp)
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def read_profiles(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a profiles HDF5 file: (datasets by path, root attributes)."""
+    import h5py
+
+    out: dict[str, np.ndarray] = {}
+    with h5py.File(path, "r") as f:
+        attrs = {
+            k: (v.item() if getattr(v, "size", 0) == 1 else v)
+            for k, v in f.attrs.items()
+        }
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+
+        f.visititems(visit)
+    return out, attrs
+
+
+class TrajectoryWriter:
+    """GSD trajectory frames (HOOMD schema, read by OVITO and gsd.hoomd).
+
+    Positions are written in tag order, shifted to the box-centred convention
+    of HOOMD (``[-L/2, L/2)``); in 2D ``configuration.dimensions = 2`` and
+    ``L_z = 1``. Particle types: ``fluid`` and ``wall`` (frozen).
+
+    On resume, :meth:`truncate` drops frames written after the checkpoint, so
+    the trajectory equals the uninterrupted one.
+    """
+
+    def __init__(self, path: str | Path, dim: int, box_lengths: np.ndarray) -> None:
+        self.path = Path(path)
+        self.dim = dim
+        self.L3 = np.ones(3)
+        self.L3[:dim] = np.asarray(box_lengths)[:dim]
+
+    def truncate(self, last_step: int) -> None:
+        """Keep only frames with step <= last_step (rewrites the file)."""
+        import gsd.hoomd
+
+        if not self.path.exists():
+            return
+        try:
+            with gsd.hoomd.open(str(self.path), "r") as old:
+                frames = [fr for fr in old if fr.configuration.step <= last_step]
+        except Exception:  # a frame torn by the kill: start the file afresh
+            frames = []
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        with gsd.hoomd.open(str(tmp), "w") as new:
+            for fr in frames:
+                new.append(fr)
+        os.replace(tmp, self.path)
+
+    def append(self, state) -> None:
+        """Append the current frame of a ``vrheo.State``."""
+        import gsd.hoomd
+
+        fr = gsd.hoomd.Frame()
+        fr.configuration.step = int(state.step)
+        fr.configuration.dimensions = self.dim
+        fr.configuration.box = [*self.L3.tolist(), 0.0, 0.0, 0.0]
+        n = state.n
+        pos = state.by_tag("pos") - 0.5 * self.L3
+        if self.dim == 2:
+            pos[:, 2] = 0.0
+        fr.particles.N = n
+        fr.particles.position = pos.astype(np.float32)
+        fr.particles.velocity = state.by_tag("vel").astype(np.float32)
+        fr.particles.mass = state.by_tag("mass").astype(np.float32)
+        fr.particles.types = ["fluid", "wall"]
+        fr.particles.typeid = state.by_tag("frozen").astype(np.uint32)
+        mode = "r+" if self.path.exists() else "w"
+        with gsd.hoomd.open(str(self.path), mode) as f:
+            f.append(fr)
