@@ -18,8 +18,6 @@ largest imposed speed over the imposed region and ``l`` the core edge,
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import time
 import warnings
@@ -125,34 +123,44 @@ def derive(cfg: ExperimentConfig) -> Derived:
 def mean_and_error(x: np.ndarray) -> tuple[float, float, float]:
     """Mean, standard error and statistical inefficiency g of a time series.
 
-    ``se = std(x) sqrt(g / N)`` with ``g = 1 + 2 tau`` from pymbar's
-    ``timeseries.statistical_inefficiency`` (Chodera et al. 2007).
+    ``se = sqrt(g Var / N)`` with ``g = 1 + 2 tau`` (pymbar, through
+    ``vrheo.measure.statistics.mean_with_error``; no equilibration detection:
+    the configured equilibration steps are already discarded).
     """
-    x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    if n == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(x.mean())
-    if n < 4 or float(np.ptp(x)) == 0.0:
-        return mean, (math.nan if n < 2 else 0.0), 1.0
-    with contextlib.redirect_stderr(io.StringIO()):
-        from pymbar import timeseries
+    from .measure.statistics import mean_with_error
 
-        g = float(timeseries.statistical_inefficiency(x, fast=True))
-    g = max(g, 1.0)
-    return mean, float(x.std(ddof=1) * math.sqrt(g / n)), g
+    x = np.asarray(x, dtype=np.float64)
+    if x.size == 0:
+        return math.nan, math.nan, math.nan
+    m = mean_with_error(x, equilibrate=False)
+    return m.mean, m.sem, m.g
+
+
+_COMPONENTS = {
+    2: [(a, b) for a in range(2) for b in range(2)],
+    3: [(a, b) for a in range(3) for b in range(3)],
+}
+
+
+def _cname(a: int, b: int) -> str:
+    return f"sigma_{'xyz'[a]}{'xyz'[b]}"
 
 
 # -- the measurement recorder ------------------------------------------
 class Recorder:
-    """Post-step sampler of the scalar time series and binned profiles.
+    """Post-step sampler of the scalar time series, profiles and velocity map.
 
     Every ``period`` steps it records, over the measured region (the core
     for a boundary-driven flow, else the whole box): the kinetic temperature
     of the peculiar velocities ``v - v_bar(r)``, the mean mass density, the
-    region's IK stress tensor (physics.md 7, by ``vrheo.measure.stress``) and,
-    after the equilibration steps, sums for the profiles across
-    ``profile_axis`` (number density, velocity, temperature, stress).
+    mean Tait pressure and the region's IK stress tensor (physics.md 7,
+    ``vrheo.measure.stress.ik_stress_sums``: one pair pass gives the slab
+    stresses and, summed, the region stress). After the equilibration steps
+    it also accumulates the slab profiles across ``profile_axis`` (number and
+    mass density, velocity, peculiar temperature, stress by part) and a
+    velocity map of the region on bins of edge ~``map_bin`` (counts and
+    momenta), from which the measured velocity gradient and the relative L2
+    error against the target field are computed.
     """
 
     def __init__(
@@ -164,6 +172,7 @@ class Recorder:
         bins: int,
         axis: int,
         streaming: Callable[[np.ndarray], np.ndarray] | None,
+        map_bin: float,
     ) -> None:
         self.period = int(period)
         self.start = int(start)
@@ -182,12 +191,19 @@ class Recorder:
         self.prof_ke = np.zeros(nb)
         self.prof_stress = np.zeros((nb, len(PART_NAMES), 3, 3))
         self.prof_samples = 0
+        ext = self.hi[:dim] - self.lo[:dim]
+        self.map_shape = np.maximum(1, np.rint(ext / map_bin)).astype(np.int64)
+        n_map = int(np.prod(self.map_shape))
+        self.map_count = np.zeros(n_map)
+        self.map_mass = np.zeros(n_map)
+        self.map_mom = np.zeros((n_map, 3))
 
     @staticmethod
     def column_names(dim: int) -> list[str]:
         """Time-series columns."""
-        comps = ["xx", "yy", "xy", "yx"] + (["zz", "xz", "yz"] if dim == 3 else [])
-        return ["step", "time", "kT", "rho", "p_eos"] + [f"sigma_{c}" for c in comps]
+        return ["step", "time", "kT", "rho", "p_eos"] + [
+            _cname(a, b) for a, b in _COMPONENTS[dim]
+        ]
 
     def attach(self, sim: Simulation) -> None:
         """Bin grid over the measured region, ``bins`` slabs along ``axis``."""
@@ -210,15 +226,13 @@ class Recorder:
         p_eos = float(np.mean(st.p[mob])) if mob.any() else math.nan
         sums = ik_stress_sums(sim, self.grid, self.streaming)  # (nb, parts, 3, 3)
         sigma = -sums.sum(axis=(0, 1)) / self.grid.volume
-        comps = [(0, 0), (1, 1), (0, 1), (1, 0)]
-        if D == 3:
-            comps += [(2, 2), (0, 2), (1, 2)]
         self.rows.append(
-            [float(st.step), st.time, kT, rho, p_eos] + [sigma[a, b] for a, b in comps]
+            [float(st.step), st.time, kT, rho, p_eos]
+            + [sigma[a, b] for a, b in _COMPONENTS[D]]
         )
         if st.step <= self.start:
             return
-        # profiles (after equilibration)
+        # slab profiles (after equilibration)
         ax = self.axis
         w = (self.hi[ax] - self.lo[ax]) / self.nbins
         k = np.floor((st.pos[mob, ax] - self.lo[ax]) / w).astype(np.int64)
@@ -226,18 +240,28 @@ class Recorder:
         m = st.mass[mob]
         v = st.vel[mob]
         vpec = v - vbar[mob] if vbar is not None else v
-        self.prof_count += np.bincount(k, minlength=self.nbins)
-        self.prof_mass += np.bincount(k, weights=m, minlength=self.nbins)
+        nb = self.nbins
+        self.prof_count += np.bincount(k, minlength=nb)
+        self.prof_mass += np.bincount(k, weights=m, minlength=nb)
         for c in range(3):
-            self.prof_mom[:, c] += np.bincount(
-                k, weights=m * v[:, c], minlength=self.nbins
-            )
+            self.prof_mom[:, c] += np.bincount(k, weights=m * v[:, c], minlength=nb)
         ke = (m[:, None] * vpec[:, :D] ** 2).sum(axis=1)
-        self.prof_ke += np.bincount(k, weights=ke, minlength=self.nbins)
+        self.prof_ke += np.bincount(k, weights=ke, minlength=nb)
         self.prof_stress += -sums / self.grid.bin_volume
         self.prof_samples += 1
+        # velocity map
+        rel = (st.pos[mob, :D] - self.lo[:D]) / (self.hi[:D] - self.lo[:D])
+        ijk = np.clip((rel * self.map_shape).astype(np.int64), 0, self.map_shape - 1)
+        flat = np.ravel_multi_index(tuple(ijk.T), tuple(self.map_shape))
+        n_map = self.map_count.size
+        self.map_count += np.bincount(flat, minlength=n_map)
+        self.map_mass += np.bincount(flat, weights=m, minlength=n_map)
+        for c in range(3):
+            self.map_mom[:, c] += np.bincount(
+                flat, weights=m * v[:, c], minlength=n_map
+            )
 
-    # -- access ---------------------------------------------------------------------
+    # -- access ------------------------------------------
     def series(self) -> dict[str, np.ndarray]:
         """Time series columns (all samples, equilibration included)."""
         arr = np.array(self.rows, dtype=np.float64).reshape(-1, len(self.columns))
@@ -249,6 +273,33 @@ class Recorder:
         keep = s["step"] > self.start
         return {k: v[keep] for k, v in s.items()}
 
+    def stress_series(self) -> np.ndarray:
+        """(n, 3, 3) region stress of the production samples."""
+        prod = self.production()
+        n = prod["step"].size
+        out = np.zeros((n, 3, 3))
+        for a, b in _COMPONENTS[self.dim]:
+            out[:, a, b] = prod[_cname(a, b)]
+        return out
+
+    def map_centres(self) -> np.ndarray:
+        """(K, 3) centres of the velocity-map bins (C order of ``map_shape``)."""
+        D = self.dim
+        edges = [
+            np.linspace(self.lo[a], self.hi[a], self.map_shape[a] + 1) for a in range(D)
+        ]
+        mids = [0.5 * (e[1:] + e[:-1]) for e in edges]
+        grids = np.meshgrid(*mids, indexing="ij")
+        out = np.zeros((int(np.prod(self.map_shape)), 3))
+        for a in range(D):
+            out[:, a] = grids[a].ravel()
+        return out
+
+    def map_velocity(self) -> np.ndarray:
+        """(K, 3) time-mean velocity per map bin (NaN where empty)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.map_mom / self.map_mass[:, None]
+
     def profiles(self) -> dict[str, np.ndarray]:
         """Time-averaged profiles across the axis (after equilibration)."""
         nb = self.nbins
@@ -256,37 +307,56 @@ class Recorder:
         edges = np.linspace(self.lo[ax], self.hi[ax], nb + 1)
         ns = max(self.prof_samples, 1)
         vol = self.grid.bin_volume if self.grid is not None else math.nan
-        cnt = np.where(self.prof_count > 0, self.prof_count, np.nan)
-        out = {
-            "bin_edges": edges,
-            "bin_centres": 0.5 * (edges[1:] + edges[:-1]),
-            "number_density": self.prof_count / ns / vol,
-            "mass_density": self.prof_mass / ns / vol,
-            "velocity": self.prof_mom
-            / np.where(self.prof_mass > 0, self.prof_mass, np.nan)[:, None],
-            "kT": self.prof_ke / (self.dim * cnt),
-            "stress": self.prof_stress / ns,
-        }
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cnt = np.where(self.prof_count > 0, self.prof_count, np.nan)
+            mass = np.where(self.prof_mass > 0, self.prof_mass, np.nan)
+            out = {
+                "bin_edges": edges,
+                "bin_centres": 0.5 * (edges[1:] + edges[:-1]),
+                "number_density": self.prof_count / ns / vol,
+                "mass_density": self.prof_mass / ns / vol,
+                "velocity": self.prof_mom / mass[:, None],
+                "kT": self.prof_ke / (self.dim * cnt),
+                "stress": self.prof_stress / ns,
+                "map/centres": self.map_centres(),
+                "map/shape": self.map_shape,
+                "map/count": self.map_count,
+                "map/velocity": self.map_velocity(),
+            }
+        if self.streaming is not None:
+            pts = np.zeros((nb, 3))
+            pts[:, : self.dim] = 0.5 * (self.lo[: self.dim] + self.hi[: self.dim])
+            pts[:, ax] = out["bin_centres"]
+            out["target_velocity"] = self.streaming(pts)
+            out["map/target_velocity"] = self.streaming(out["map/centres"])
         return out
+
+    _ARRAYS = (
+        "prof_count",
+        "prof_mass",
+        "prof_mom",
+        "prof_ke",
+        "prof_stress",
+        "map_count",
+        "map_mass",
+        "map_mom",
+    )
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Arrays of the measurement state (for checkpoints)."""
-        return {
+        d = {
             "meas/rows": np.array(self.rows, dtype=np.float64).reshape(
                 -1, len(self.columns)
             ),
-            "meas/prof_count": self.prof_count,
-            "meas/prof_mass": self.prof_mass,
-            "meas/prof_mom": self.prof_mom,
-            "meas/prof_ke": self.prof_ke,
-            "meas/prof_stress": self.prof_stress,
             "meas/prof_samples": np.array(self.prof_samples, dtype=np.int64),
         }
+        d.update({f"meas/{k}": getattr(self, k) for k in self._ARRAYS})
+        return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`."""
         self.rows = [list(r) for r in np.asarray(d["meas/rows"]).tolist()]
-        for name in ("prof_count", "prof_mass", "prof_mom", "prof_ke", "prof_stress"):
+        for name in self._ARRAYS:
             setattr(self, name, np.array(d[f"meas/{name}"], dtype=np.float64))
         self.prof_samples = int(d["meas/prof_samples"])
 
@@ -316,7 +386,7 @@ class Progress:
     extra: dict[str, float] = field(default_factory=dict)
 
     @property
-    def eta_s(self) -> float:
+    def remaining_s(self) -> float:
         """Estimated remaining wall time [s]."""
         return (
             (self.end - self.step) / self.steps_per_s if self.steps_per_s else math.nan
@@ -340,6 +410,18 @@ def _set_threads(threads: int | None) -> int:
 
 class Experiment:
     """A runnable experiment built from an :class:`ExperimentConfig`.
+
+    Flow set-ups (``cfg.flow``):
+
+    * ``preset = "none"``: a periodic box at equilibrium (the whole box is
+      measured);
+    * ``method = "lees_edwards"`` (simple shear only): sliding periodic images,
+      ``vrheo.flow.lees_edwards.LeesEdwardsSimulation`` (whole box measured);
+    * ``method = "boundary"`` (the virtual rheometer, physics.md 8): the
+      ``FlowDomain`` core / Omega_bc / buffer box, the target field
+      ``v_bar = v_c + L (x - x_c)`` (or the gridded ``field_file`` over the
+      outer box of Omega_bc) imposed in Omega_bc every ``N_u`` steps by
+      ``VelocityImposition``; the core is measured.
 
     Args:
         cfg: the validated config.
@@ -366,22 +448,33 @@ class Experiment:
             noise=fl.noise,
         )
         self.domain = None
-        self.streaming = None
-        self.flow_ops: list[object] = []
-        state = self._initial_state()
+        self.field = None
+        self.streaming: Callable[[np.ndarray], np.ndarray] | None = None
+        self.L = np.zeros((3, 3))
+        self.L[: g.dim, : g.dim] = cfg.gradient_tensor()
+        imposition = None
+        sim_kw = {
+            "dt": resolve_dt(cfg),
+            "seed": cfg.run.seed,
+            "v_flow": self.derived.U,
+            "force_dt": cfg.run.force_dt,
+        }
         with warnings.catch_warnings():
-            # the config layer already warned about dt, with the reason
+            # the config layer already warned (dt, divergence), with the reason
             warnings.simplefilter("ignore")
-            self.sim = Simulation(
-                state,
-                self.fluid,
-                dt=resolve_dt(cfg),
-                seed=cfg.run.seed,
-                v_flow=self.derived.U,
-                force_dt=cfg.run.force_dt,
-            )
-        for op in self.flow_ops:
-            self.sim.add(op)
+            if cfg.flow.preset == "none" and cfg.flow.field_file is None:
+                self.sim = Simulation(self._box_state(), self.fluid, **sim_kw)
+            elif cfg.flow.method == "lees_edwards":
+                from .flow.lees_edwards import LeesEdwardsSimulation
+
+                self.sim = LeesEdwardsSimulation(
+                    self._box_state(), self.fluid, cfg.flow.gamma_dot,
+                    add_profile=True, **sim_kw,
+                )  # fmt: skip
+                self.streaming = self.sim.streaming_velocity
+            else:
+                state, imposition = self._boundary_flow()
+                self.sim = Simulation(state, self.fluid, **sim_kw)
         lo, hi = self._measured_region()
         m = cfg.measurement
         self.recorder = Recorder(
@@ -392,8 +485,14 @@ class Experiment:
             m.bins,
             AXES[m.profile_axis],
             self.streaming,
+            map_bin=0.5 * cfg.h,
         )
+        # sample before the imposition resets Omega_bc (the core is untouched)
         self.sim.add(self.recorder)
+        if imposition is not None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.sim.add(imposition)
         self.n_steps = self.derived.n_steps
         self.trajectory = None
         if run_dir is not None and cfg.output.trajectory_every > 0:
@@ -406,34 +505,74 @@ class Experiment:
         self.wall_time = 0.0
         self.steps_timed = 0
 
-    # -- building ------------------------------------------------------------------
-    def _initial_state(self) -> State:
+    # -- building ------------------------------------------
+    def _box_state(self) -> State:
         cfg = self.cfg
         g = cfg.geometry
-        flow = cfg.flow
-        if flow.preset == "none" and flow.field_file is None:
-            box = Box(tuple(cfg.box_lengths))
-            pos = lattice_positions(box, g.dx, g.lattice)
-            n = pos.shape[0]
-            mass = self.fluid.rho0 * box.volume / n
-            vel = maxwell_boltzmann(n, g.dim, self.fluid.kT, mass, cfg.run.seed)
-            return State(box, pos, vel, mass=mass)
-        raise ConfigError(
-            "flow.preset",
-            flow.preset if flow.field_file is None else "field_file",
-            "'none': imposed flows need the flow package (vrheo.flow), not "
-            "available in this build",
+        box = Box(tuple(cfg.box_lengths))
+        pos = lattice_positions(box, g.dx, g.lattice)
+        n = pos.shape[0]
+        mass = self.fluid.rho0 * box.volume / n
+        vel = maxwell_boltzmann(n, g.dim, self.fluid.kT, mass, cfg.run.seed)
+        return State(box, pos, vel, mass=mass)
+
+    def _boundary_flow(self):
+        """(state, imposition) of the arbitrary-flow boundary condition."""
+        cfg = self.cfg
+        flow, g = cfg.flow, cfg.geometry
+        try:
+            from .flow.fields import GridField, LinearFlow
+            from .flow.imposition import VelocityImposition
+        except ImportError:
+            raise ConfigError(
+                "flow.method", "boundary",
+                "'lees_edwards' (simple shear): the boundary-condition flow "
+                "(vrheo.flow.imposition) is not available in this build",
+            ) from None  # fmt: skip
+        domain = _flow_domain(cfg)
+        if domain is None:
+            raise ConfigError("geometry.l_bc", g.l_bc, "> 0 for a boundary flow")
+        self.domain = domain
+        D = g.dim
+        if flow.field_file is not None:
+            from .io.config import load_field_file
+
+            values = load_field_file(flow.field_file, D)
+            field = GridField(values, domain.bc_lo[:D], domain.bc_hi[:D])
+        else:
+            xc = np.zeros(3)
+            xc[:D] = cfg.flow_center()
+            vc = np.zeros(3)
+            if flow.v_c is not None:
+                vc[:D] = flow.v_c
+            field = LinearFlow(cfg.gradient_tensor(), xc[:D], vc[:D], dim=D)
+        self.field = field
+        self.streaming = field.evaluate
+        state = domain.build(
+            self.fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner"
         )
+        imposition = VelocityImposition(
+            field,
+            domain,
+            period=flow.N_u,
+            keep_peculiar=flow.keep_peculiar,
+            buffer_kT=flow.buffer_kT,
+            check_div=False,
+        )
+        return state, imposition
 
     def _measured_region(self) -> tuple[np.ndarray, np.ndarray]:
         if self.domain is not None:
-            return self.domain.core_lo.copy(), self.domain.core_hi.copy()
+            lo, hi = self.domain.core_lo.copy(), self.domain.core_hi.copy()
+            if self.cfg.geometry.dim == 2:
+                lo[2], hi[2] = 0.0, 1.0
+            return lo, hi
         lo = np.zeros(3)
         hi = np.ones(3)
         hi[: self.cfg.geometry.dim] = self.cfg.box_lengths
         return lo, hi
 
-    # -- running ----------------------------------------------------------------------
+    # -- running ------------------------------------------
     @property
     def step(self) -> int:
         """Completed steps."""
@@ -488,51 +627,151 @@ class Experiment:
                     )
                 )
 
-    # -- results -----------------------------------------------------------------------
+    # -- results ------------------------------------------
     def main_quantity(self) -> tuple[str, str]:
         """(name, unit) of the headline quantity of this experiment."""
-        return "kT", "energy"
+        preset = self.cfg.flow.preset
+        return {
+            "none": ("kT", "energy"),
+            "simple_shear": ("eta_s_over_eta", "1"),
+            "planar_extension": ("trouton_input", "1"),
+            "uniaxial_extension": ("trouton_input", "1"),
+            "mixed": ("eta_principal_over_eta", "1"),
+        }[preset if self.cfg.flow.field_file is None else "none"]
 
     def main_estimate(self) -> tuple[str, float, float] | None:
         """The headline quantity's current mean and error, or None (no data)."""
         name, _ = self.main_quantity()
-        res = self.results(include_performance=False)
+        try:
+            res = self.results(include_performance=False)
+        except Exception:  # too few samples for the statistics yet
+            return None
         if name not in res or not math.isfinite(res[name]["value"]):
             return None
         return name, res[name]["value"], res[name]["error"]
 
     def results(self, include_performance: bool = True) -> dict[str, Any]:
-        """Every reported quantity: ``{name: {value, error, unit, n_samples, g}}``."""
+        """Every reported quantity: ``{name: {value, error, unit, n_samples, ...}}``.
+
+        Rheology (physics.md 7, ``vrheo.measure.rheology``) uses the imposed
+        rates; the core's measured gradient (a linear fit of the velocity map,
+        ``vrheo.flow.metrics.fit_linear_field``) is reported next to them.
+        """
         prod = self.recorder.production()
-        D = self.cfg.geometry.dim
+        cfg = self.cfg
+        D = cfg.geometry.dim
+        eta = cfg.fluid.eta
         out: dict[str, Any] = {}
 
-        def put(name: str, series: np.ndarray, unit: str, doc: str) -> None:
-            mean, err, g = mean_and_error(series)
+        def put(name: str, mwe, unit: str, doc: str) -> None:
             out[name] = {
-                "value": mean,
-                "error": err,
+                "value": float(mwe.mean),
+                "error": float(mwe.sem),
                 "unit": unit,
-                "n_samples": int(np.asarray(series).size),
-                "statistical_inefficiency": g,
+                "n_samples": int(mwe.n),
+                "statistical_inefficiency": float(mwe.g),
                 "description": doc,
             }
 
-        if prod["step"].size == 0:
+        def put_series(name: str, series: np.ndarray, unit: str, doc: str) -> None:
+            from .measure.statistics import mean_with_error
+
+            put(name, mean_with_error(np.asarray(series), equilibrate=False), unit, doc)
+
+        if prod["step"].size < 2:
             return out
-        stress_unit = "force/length" if D == 2 else "force/length^2"
-        put("kT", prod["kT"], "energy", "kinetic temperature of peculiar velocities")
-        put("rho", prod["rho"], "mass/length^D", "mean mass density m d_i")
-        put("p_eos", prod["p_eos"], stress_unit, "mean Tait pressure p_i")
-        trace = sum(prod[f"sigma_{c * 2}"] for c in "xyz"[:D])
-        put("pressure", -trace / D, stress_unit, "virial pressure -tr(sigma)/D")
-        for c in ["xx", "yy", "xy"] + (["zz"] if D == 3 else []):
+        su = "force/length" if D == 2 else "force/length^2"
+        vu = "mass/time" if D == 2 else "mass/(length time)"
+        put_series(
+            "kT",
+            prod["kT"],
+            "energy",
+            "kinetic temperature of the peculiar velocities v - v_bar",
+        )
+        put_series("rho", prod["rho"], "mass/length^D", "mean mass density m d_i")
+        put_series("p_eos", prod["p_eos"], su, "mean Tait pressure p_i")
+        trace = sum(prod[_cname(a, a)] for a in range(D))
+        put_series("pressure", -trace / D, su, "virial pressure -tr(sigma)/D")
+        for a, b in _COMPONENTS[D]:
+            if a <= b:
+                put_series(
+                    _cname(a, b),
+                    prod[_cname(a, b)],
+                    su,
+                    f"IK stress {'xyz'[a]}{'xyz'[b]} of the measured region",
+                )
+        from .measure import rheology as rh
+
+        S = self.recorder.stress_series()
+        flow = cfg.flow
+        preset = flow.preset if flow.field_file is None else "none"
+        rates = rh.strain_rates(self.L)
+        if preset == "simple_shear":
+            es = rh.shear_viscosity(S, flow.gamma_dot)
+            put("eta_s", es, vu, "shear viscosity sigma_xy / gamma_dot")
             put(
-                f"sigma_{c}",
-                prod[f"sigma_{c}"],
-                stress_unit,
-                f"IK stress component {c} of the measured region",
+                "eta_s_over_eta",
+                es.scaled(1.0 / eta),
+                "1",
+                "measured shear viscosity over the input eta",
             )
+            n1, n2 = rh.normal_stress_differences(S)
+            put("N1", n1, su, "first normal stress difference sigma_xx - sigma_yy")
+            if D == 3:
+                put("N2", n2, su, "second normal stress difference sigma_yy - sigma_zz")
+        elif preset == "planar_extension":
+            eE = rh.planar_extensional_viscosity(S, flow.epsilon_dot)
+            put(
+                "eta_E",
+                eE,
+                vu,
+                "planar extensional viscosity "
+                "(sigma_xx - sigma_yy)/eps_dot (Newtonian 4 eta)",
+            )
+            put(
+                "trouton_input",
+                eE.scaled(1.0 / eta),
+                "1",
+                "eta_E / input eta (Newtonian 4)",
+            )
+            eP = rh.planar_extensional_viscosity(S, rates["lambda_E"], "principal")
+            put("eta_E_principal", eP, vu, "(sigma_1 - sigma_2)/lambda_E")
+        elif preset == "uniaxial_extension":
+            eU = rh.uniaxial_extensional_viscosity(S, flow.epsilon_dot)
+            put(
+                "eta_U",
+                eU,
+                vu,
+                "uniaxial extensional viscosity "
+                "[sigma_xx - (sigma_yy + sigma_zz)/2]/eps_dot (Newtonian 3 eta)",
+            )
+            put(
+                "trouton_input",
+                eU.scaled(1.0 / eta),
+                "1",
+                "eta_U / input eta (Newtonian 3)",
+            )
+        elif preset == "mixed" and rates["lambda_E"] > 0:
+            eP = rh.planar_extensional_viscosity(S, rates["lambda_E"], "principal")
+            # sigma_1 - sigma_2 = 4 eta lambda_E for any 2D linear flow
+            put(
+                "eta_principal_over_eta",
+                eP.scaled(0.25 / eta),
+                "1",
+                "(sigma_1 - sigma_2)/(4 lambda_E eta): 1 for a Newtonian fluid",
+            )
+            cmp_ = rh.newtonian_comparison(S, self.L, eta, D)
+            for a in range(D):
+                for b in range(a, D):
+                    x = cmp_.measured[a, b]
+                    put(
+                        f"dev_{'xyz'[a]}{'xyz'[b]}",
+                        x,
+                        su,
+                        f"deviatoric stress; Newtonian {cmp_.predicted[a, b]:.6g}",
+                    )
+        if self.domain is not None or self.streaming is not None:
+            out.update(self._flow_metrics())
         if include_performance and self.steps_timed:
             rate = self.steps_timed / max(self.wall_time, 1e-12)
             out["performance"] = {
@@ -543,7 +782,45 @@ class Experiment:
             }
         return out
 
-    # -- restart -----------------------------------------------------------------------
+    def _flow_metrics(self) -> dict[str, Any]:
+        """Measured core gradient and relative L2 error of the velocity map."""
+        from .flow.metrics import fit_linear_field
+
+        rec = self.recorder
+        D = self.cfg.geometry.dim
+        ok = rec.map_count > 0
+        if ok.sum() < D + 1:
+            return {}
+        v = rec.map_velocity()
+        cen = rec.map_centres()
+        G, _, _ = fit_linear_field(cen, np.nan_to_num(v), rec.map_count, D)
+        target = self.streaming(cen)
+        num = np.sqrt(np.sum((v[ok, :D] - target[ok, :D]) ** 2))
+        den = np.sqrt(np.sum(target[ok, :D] ** 2))
+        out: dict[str, Any] = {}
+        for a in range(D):
+            for b in range(D):
+                if self.L[a, b] != 0 or (a == 0 and b == 1):
+                    out[f"L_{'xyz'[a]}{'xyz'[b]}_measured"] = {
+                        "value": float(G[a, b]),
+                        "error": float("nan"),
+                        "unit": "1/time",
+                        "n_samples": int(rec.prof_samples),
+                        "description": f"core velocity gradient (imposed "
+                        f"{self.L[a, b]:.6g}), linear fit of the velocity map",
+                    }
+        if den > 0:
+            out["velocity_l2_error"] = {
+                "value": float(num / den),
+                "error": float("nan"),
+                "unit": "1",
+                "n_samples": int(rec.prof_samples),
+                "description": "||v - v_bar||_2 / ||v_bar||_2 over the map bins "
+                "(edge ~h/2) of the measured region",
+            }
+        return out
+
+    # -- restart ------------------------------------------
     def state_dict(self) -> dict[str, np.ndarray]:
         """Simulation and measurement arrays (exact restart)."""
         d = {f"sim/{k}": v for k, v in self.sim.state_dict().items()}

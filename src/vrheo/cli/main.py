@@ -99,7 +99,7 @@ class _PlainProgress:
 
 
 def _progress_text(p, label: str = "") -> str:
-    eta = p.eta_s
+    eta = p.remaining_s
     eta_txt = f"{eta:.0f} s" if math.isfinite(eta) else "?"
     est = ""
     if p.estimate is not None:

@@ -293,7 +293,14 @@ class ExperimentConfig(BaseModel):
         return max(1, round(float(self.run.time) / dt))
 
     def max_flow_speed(self) -> float:
-        """Largest |v_bar - v_c| over the imposed region (core + shell) corners."""
+        """Largest |v_bar - v_c| over the imposed region (core + shell) corners
+        (for a field file: the largest nodal speed)."""
+        if self.flow.field_file is not None:
+            try:
+                v = load_field_file(self.flow.field_file, self.geometry.dim)
+            except ConfigProblems:
+                return 0.0
+            return float(np.sqrt((v**2).sum(axis=-1)).max())
         L = self.gradient_tensor()
         if not np.any(L):
             return 0.0
@@ -593,7 +600,7 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
             out.append(
                 Problem("flow.method", flow.method, "lees_edwards needs simple_shear")
             )
-    elif flow.preset != "none" and g.l_bc <= 0:
+    elif (flow.preset != "none" or flow.field_file is not None) and g.l_bc <= 0:
         out.append(
             Problem("geometry.l_bc", g.l_bc, "a shell width > 0 to impose the flow")
         )
