@@ -1,0 +1,211 @@
+"""The vrheo command line end to end, through subprocesses.
+
+Every run is tiny (256 particles, a few hundred steps) and single-threaded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SMALL = """\
+name = "tiny"
+[geometry]
+dim = 2
+l = 3.2
+dx = 0.2
+[run]
+steps = {steps}
+seed = 3
+checkpoint_every = {ckpt}
+[measurement]
+equilibration = 50
+sample_every = 10
+bins = 4
+[output]
+trajectory_every = {traj}
+"""
+
+
+def vrheo(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "vrheo.cli.main", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def write(tmp: Path, text: str, name: str = "exp.toml") -> Path:
+    p = tmp / name
+    p.write_text(text)
+    return p
+
+
+# -- bad input: exit 2, one line naming the key, no run folder -------------------
+GOOD_GEOM = "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\n[run]\nsteps = 10\n"
+BAD = {
+    "unknown_key": (GOOD_GEOM + "[fluid]\netaa = 3.0\n", "fluid.etaa"),
+    "wrong_type": (GOOD_GEOM + '[fluid]\neta = "three"\n', "fluid.eta"),
+    "zero_viscosity": (GOOD_GEOM + "[fluid]\neta = 0.0\n", "fluid.eta"),
+    "negative_viscosity": (GOOD_GEOM + "[fluid]\neta = -3.0\n", "fluid.eta"),
+    "dx_not_below_h": (GOOD_GEOM + "[fluid]\nh = 0.15\n", "geometry.dx"),
+    "negative_l_bc": (
+        "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = -1.0\n[run]\nsteps = 10\n",
+        "geometry.l_bc",
+    ),
+    "box_below_one_cell": (
+        "[geometry]\ndim = 2\nl = 1.0\ndx = 0.2\n[run]\nsteps = 10\n",
+        "geometry.l",
+    ),
+    "unreadable_field_file": (
+        "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = 1.6\n"
+        '[flow]\nfield_file = "nowhere.npy"\n[run]\nsteps = 10\n',
+        "flow.field_file",
+    ),
+    "field_wrong_shape": (
+        "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = 1.6\n"
+        '[flow]\nfield_file = "field.npy"\n[run]\nsteps = 10\n',
+        "flow.field_file",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, case):
+    text, key = BAD[case]
+    np.save(tmp_path / "field.npy", np.zeros((3, 3, 3)))  # 2D needs (n, n, 2)
+    f = write(tmp_path, text)
+    out = tmp_path / "run"
+    r = vrheo("run", str(f), "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1, r.stderr
+    assert key in errors[0]
+    assert not out.exists()
+    assert not (tmp_path / "runs").exists()
+    c = vrheo("check", str(f), cwd=tmp_path)
+    assert c.returncode == 2 and key in c.stderr
+
+
+def test_check_prints_derived_quantities(tmp_path):
+    f = write(
+        tmp_path,
+        "[geometry]\ndim = 2\nl = 3.2\nl_bc = 1.6\nl_0 = 1.0\ndx = 0.2\n"
+        '[flow]\npreset = "simple_shear"\ngamma_dot = 1.0\n[run]\nsteps = 100\n',
+    )
+    r = vrheo("check", str(f), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for word in (
+        "particles N",
+        "N_core / N_bc / N_0",
+        "stability limit",
+        "Re =",
+        "Ma =",
+        "Pe =",
+    ):
+        assert word in r.stdout
+    assert "l_0" not in r.stderr  # shear: no extension warning
+    assert not (tmp_path / "runs").exists()
+
+
+def test_warning_is_printed_with_reason(tmp_path):
+    f = write(
+        tmp_path,
+        "[geometry]\ndim = 2\nl = 3.2\nl_bc = 0.8\ndx = 0.2\n"
+        '[flow]\npreset = "simple_shear"\ngamma_dot = 1.0\n[run]\nsteps = 100\n',
+    )
+    r = vrheo("check", str(f), cwd=tmp_path)
+    assert r.returncode == 0
+    assert "warning: geometry.l_bc = 0.8 < 2h" in r.stderr
+
+
+def test_run_writes_the_run_folder_and_report(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=200, ckpt=100, traj=100))
+    out = tmp_path / "run"
+    r = vrheo("run", str(f), "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "kT" in r.stdout and "±" in r.stdout
+    assert "\r" not in r.stdout  # no progress bar when stdout is a pipe
+    for name in (
+        "config.resolved.toml",
+        "manifest.json",
+        "results.json",
+        "time_series.csv",
+        "profiles.h5",
+        "trajectory.gsd",
+        "report.html",
+    ):
+        assert (out / name).exists(), name
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["seed"] == 3 and man["threads"] == 1 and man["status"] == "finished"
+    assert man["vrheo_version"]
+    res = json.loads((out / "results.json").read_text())
+    kT = res["results"]["kT"]
+    assert 0.7 < kT["value"] < 1.2 and kT["error"] > 0
+    assert res["main_quantity"] == "kT"
+    # series: one row per sample, header first
+    lines = (out / "time_series.csv").read_text().splitlines()
+    assert lines[0].startswith("step,time,kT") and len(lines) == 1 + 20
+    # GSD frames (OVITO reads the HOOMD schema)
+    import gsd.hoomd
+
+    with gsd.hoomd.open(str(out / "trajectory.gsd")) as t:
+        assert [int(fr.configuration.step) for fr in t] == [0, 100, 200]
+        assert t[0].particles.N == 256
+    # refusal to overwrite, exit 2
+    again = vrheo("run", str(f), "--out", str(out), cwd=tmp_path)
+    assert again.returncode == 2 and "exists" in again.stderr
+    # report rebuilt without re-simulating, PNGs embedded
+    (out / "report.html").unlink()
+    rep = vrheo("report", str(out), cwd=tmp_path)
+    assert rep.returncode == 0, rep.stderr
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 3
+    assert 'src="http' not in html and "kT" in html
+
+
+def test_steps_override(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=100000, ckpt=0, traj=0))
+    out = tmp_path / "run"
+    r = vrheo("run", str(f), "--out", str(out), "--steps", "20", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((out / "results.json").read_text())
+    assert res["step"] == 20 and res["n_steps"] == 20
+
+
+def test_sweep_on_local_dask_cluster_and_no_rerun(tmp_path):
+    f = write(
+        tmp_path,
+        SMALL.format(steps=150, ckpt=0, traj=0)
+        + '[sweep]\n"fluid.eta" = [2.0, 4.0]\nreplicas = 1\n',
+        "sweep.toml",
+    )
+    out = tmp_path / "sw"
+    r = vrheo(
+        "sweep", str(f), "--out", str(out), "--workers", "2", cwd=tmp_path, timeout=170
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "local Dask cluster: 2 worker(s)" in r.stdout
+    summary = json.loads((out / "sweep_results.json").read_text())
+    assert [row["status"] for row in summary["table"]] == ["finished"] * 2
+    assert summary["flow_curve"]["x"] == [2.0, 4.0]
+    assert all(e > 0 for e in summary["flow_curve"]["error"])
+    member = out / "members" / "eta=2_r0"
+    stamp = (member / "results.json").stat().st_mtime_ns
+    # an interrupted sweep resumed: finished members are not rerun
+    again = vrheo(
+        "sweep", str(f), "--out", str(out), "--workers", "2", cwd=tmp_path, timeout=170
+    )
+    assert again.returncode == 0
+    assert (member / "results.json").stat().st_mtime_ns == stamp
+    assert (out / "report.html").exists()
