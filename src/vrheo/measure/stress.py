@@ -43,6 +43,7 @@ Conventions:
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -66,19 +67,20 @@ N_CHUNKS = 32
 
 # -- compiled kernels -----------------------------------------------------------
 @njit(inline="always", cache=True)
-def pair_force_parts(
+def pair_force_parts_at(
     i,
     j,
-    pos,
+    dx,
+    dy,
+    dz,
+    cr,
+    r2,
     vel,
     d,
     P,
     tag,
-    L,
     dim,
-    le_offset,
     le_dv,
-    h2,
     inv_h,
     f0,
     a,
@@ -90,29 +92,15 @@ def pair_force_parts(
 ):
     """Pair force on ``i`` due to ``j`` split into its three SDPD parts.
 
-    Mirrors the pair body of ``physics.sdpd.compute_sdpd_forces`` exactly
-    (same minimum image, velocity difference with the Lees-Edwards jump,
-    random number and scalar functions).
+    Given the minimum image ``(dx, dy, dz, cr)`` of ``r_ij`` (``r2 < h^2``),
+    this is the pair body of ``physics.sdpd.compute_sdpd_forces`` exactly:
+    velocity difference with the Lees-Edwards jump ``cr le_dv``, the pair
+    random number of the step, ``sdpd_pair_central`` and, for ``a > 0``,
+    ``sdpd_pair_perp``.
 
     Returns:
-        ``(inside, dx, dy, dz, fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)``:
-        ``inside`` is False when ``|r_ij| >= h`` (all forces then 0);
-        ``(dx, dy, dz) = r_ij`` [length]; the forces [force].
+        ``(fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)`` [force].
     """
-    dx, dy, dz, cr = minimum_image(
-        pos[i, 0],
-        pos[i, 1],
-        pos[i, 2],
-        pos[j, 0],
-        pos[j, 1],
-        pos[j, 2],
-        L,
-        dim,
-        le_offset,
-    )
-    r2 = dx * dx + dy * dy + dz * dz
-    if r2 >= h2:
-        return (False, dx, dy, dz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     r = math.sqrt(r2)
     dvx = vel[i, 0] - vel[j, 0] - cr * le_dv
     dvy = vel[i, 1] - vel[j, 1]
@@ -133,9 +121,6 @@ def pair_force_parts(
         sig_par,
         xi_ij,
     )
-    fCx = s_C * dx
-    fCy = s_C * dy
-    fCz = s_C * dz
     fDx = s_D * dx
     fDy = s_D * dy
     fDz = s_D * dz
@@ -169,7 +154,76 @@ def pair_force_parts(
         fRx += q[3]
         fRy += q[4]
         fRz += q[5]
-    return (True, dx, dy, dz, fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)
+    return (s_C * dx, s_C * dy, s_C * dz, fDx, fDy, fDz, fRx, fRy, fRz)
+
+
+@njit(inline="always", cache=True)
+def pair_force_parts(
+    i,
+    j,
+    pos,
+    vel,
+    d,
+    P,
+    tag,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+):
+    """``minimum_image`` + ``pair_force_parts_at`` for rows ``i``, ``j``.
+
+    Returns:
+        ``(inside, (dx, dy, dz), f)``: ``inside`` False when ``|r_ij| >= h``
+        (then ``f`` is zeros); ``r_ij`` [length]; ``f`` the 9 force values.
+    """
+    dx, dy, dz, cr = minimum_image(
+        pos[i, 0],
+        pos[i, 1],
+        pos[i, 2],
+        pos[j, 0],
+        pos[j, 1],
+        pos[j, 2],
+        L,
+        dim,
+        le_offset,
+    )
+    r2 = dx * dx + dy * dy + dz * dz
+    if r2 >= h2:
+        return False, (dx, dy, dz), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    f = pair_force_parts_at(
+        i,
+        j,
+        dx,
+        dy,
+        dz,
+        cr,
+        r2,
+        vel,
+        d,
+        P,
+        tag,
+        dim,
+        le_dv,
+        inv_h,
+        f0,
+        a,
+        b,
+        sig_par,
+        sig_perp,
+        key,
+        noise_kind,
+    )
+    return True, (dx, dy, dz), f
 
 
 @njit(inline="always", cache=True)
@@ -207,59 +261,26 @@ def _bin_range(a0, a1, lo, w, nb):
     return max(k0, 0), min(k1, nb - 1)
 
 
-@njit(cache=True)
-def _deposit_segment(
-    x0,
-    y0,
-    z0,
-    Dx,
-    Dy,
-    Dz,
-    L,
-    dim,
-    le_offset,
-    lo,
-    width,
-    nb,
-    exact_box,
-    fx,
-    fy,
-    fz,
-    rx,
-    ry,
-    rz,
-    buf,
-    part,
-):
-    """Add ``ell^a (f (x) r)`` of one segment to ``buf[a, part]`` for every bin.
-
-    ``(x0, y0, z0)`` is ``r_i`` (inside the box), ``Delta = -r_ij``. Images of
-    the segment shifted by periodic box vectors (with the Lees-Edwards x
-    offset for y shifts) are tested when the segment leaves the box.
-    ``exact_box``: the region is the whole box with one bin, so ell = 1.
-    """
-    if exact_box:
-        f = (fx, fy, fz)
-        r = (rx, ry, rz)
-        for al in range(dim):
-            for be in range(dim):
-                buf[0, part, al, be] += f[al] * r[be]
-        return
-    Lx = L[0]
-    Ly = L[1]
-    Lz = L[2]
-    xa = min(x0, x0 + Dx)
-    xb = max(x0, x0 + Dx)
-    ya = min(y0, y0 + Dy)
-    yb = max(y0, y0 + Dy)
+@njit(inline="always", cache=True)
+def _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim):
+    """Bounding box of the segment r_i -> r_i - r_ij and whether it is in the box."""
+    xa = min(x0, x0 - rx)
+    xb = max(x0, x0 - rx)
+    ya = min(y0, y0 - ry)
+    yb = max(y0, y0 - ry)
     za = 0.0
     zb = 0.0
+    inside = xa >= 0.0 and xb < L[0] and ya >= 0.0 and yb < L[1]
     if dim == 3:
-        za = min(z0, z0 + Dz)
-        zb = max(z0, z0 + Dz)
-    inside = xa >= 0.0 and xb < Lx and ya >= 0.0 and yb < Ly
-    if dim == 3:
-        inside = inside and za >= 0.0 and zb < Lz
+        za = min(z0, z0 - rz)
+        zb = max(z0, z0 - rz)
+        inside = inside and za >= 0.0 and zb < L[2]
+    return xa, xb, ya, yb, za, zb, inside
+
+
+@njit(inline="always", cache=True)
+def _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim):
+    """Ranges of the y and z image shifts that can bring the segment into the box."""
     sy0 = 0
     sy1 = 0
     sz0 = 0
@@ -267,30 +288,181 @@ def _deposit_segment(
     if not inside:
         if ya < 0.0:
             sy1 = 1
-        if yb >= Ly:
+        if yb >= L[1]:
             sy0 = -1
         if dim == 3:
             if za < 0.0:
                 sz1 = 1
-            if zb >= Lz:
+            if zb >= L[2]:
                 sz0 = -1
+    return sy0, sy1, sz0, sz1
+
+
+@njit(inline="always", cache=True)
+def _x_image_range(xa, xb, s_off, Lx, inside):
+    """x shifts ``k L_x + s_off`` (k in the returned range) overlapping [0, L_x)."""
+    if inside:
+        return 0, 0
+    return int(np.ceil(-(xb + s_off) / Lx)), int(np.ceil((Lx - xa - s_off) / Lx)) - 1
+
+
+@njit(inline="always", cache=True)
+def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
+    """Fraction ``ell`` of the segment ``r_i -> r_i - r_ij`` inside ``[lo, hi)``.
+
+    Sums over the periodic (and Lees-Edwards shifted) images of the segment,
+    so a segment crossing a box face is counted where it physically lies.
+    """
+    xa, xb, ya, yb, za, zb, inside = _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    if inside:
+        if xb < lo[0] or xa >= hi[0] or yb < lo[1] or ya >= hi[1]:
+            return 0.0
+        if dim == 3 and (zb < lo[2] or za >= hi[2]):
+            return 0.0
+        return segment_fraction(
+            x0,
+            y0,
+            z0,
+            -rx,
+            -ry,
+            -rz,
+            lo[0],
+            lo[1],
+            lo[2],
+            hi[0],
+            hi[1],
+            hi[2],
+            dim,
+        )
+    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
+    total = 0.0
+    for sy in range(sy0, sy1 + 1):
+        s_off = sy * le_offset
+        k0, k1 = _x_image_range(xa, xb, s_off, L[0], inside)
+        for sz in range(sz0, sz1 + 1):
+            for k in range(k0, k1 + 1):
+                shx = k * L[0] + s_off
+                shy = sy * L[1]
+                shz = sz * L[2]
+                if xb + shx < lo[0] or xa + shx >= hi[0]:
+                    continue
+                if yb + shy < lo[1] or ya + shy >= hi[1]:
+                    continue
+                if dim == 3 and (zb + shz < lo[2] or za + shz >= hi[2]):
+                    continue
+                total += segment_fraction(
+                    x0 + shx,
+                    y0 + shy,
+                    z0 + shz,
+                    -rx,
+                    -ry,
+                    -rz,
+                    lo[0],
+                    lo[1],
+                    lo[2],
+                    hi[0],
+                    hi[1],
+                    hi[2],
+                    dim,
+                )
+    return total
+
+
+@njit(inline="always", cache=True)
+def _add_outer(buf, a, part0, n_f, w, F, r, dim):
+    """``buf[a, part0 + k] += w F_k (x) r`` for the first ``n_f`` vectors of F."""
+    for k in range(n_f):
+        if k == 0:
+            fx, fy, fz = F[0], F[1], F[2]
+        elif k == 1:
+            fx, fy, fz = F[3], F[4], F[5]
+        else:
+            fx, fy, fz = F[6], F[7], F[8]
+        p = part0 + k
+        fx *= w
+        fy *= w
+        buf[a, p, 0, 0] += fx * r[0]
+        buf[a, p, 0, 1] += fx * r[1]
+        buf[a, p, 1, 0] += fy * r[0]
+        buf[a, p, 1, 1] += fy * r[1]
+        if dim == 3:
+            fz *= w
+            buf[a, p, 0, 2] += fx * r[2]
+            buf[a, p, 1, 2] += fy * r[2]
+            buf[a, p, 2, 0] += fz * r[0]
+            buf[a, p, 2, 1] += fz * r[1]
+            buf[a, p, 2, 2] += fz * r[2]
+
+
+@njit(inline="always", cache=True)
+def _deposit_segment(
+    x0,
+    y0,
+    z0,
+    rx,
+    ry,
+    rz,
+    L,
+    dim,
+    le_offset,
+    lo,
+    width,
+    nb,
+    exact_box,
+    F,
+    part0,
+    n_f,
+    buf,
+):
+    """Add ``ell^a_ij F_k (x) r_ij`` to ``buf[a, part0 + k]`` for every bin ``a``.
+
+    ``(x0, y0, z0) = r_i`` (inside the box), the segment runs to
+    ``r_i - r_ij``; ``F`` holds ``n_f`` force vectors (9 values) deposited
+    into consecutive parts. Images of the segment shifted by periodic box
+    vectors (with the Lees-Edwards x offset for y shifts) are tested when the
+    segment leaves the box. ``exact_box``: the grid is the whole box as one
+    bin, so ell = 1.
+    """
+    r = (rx, ry, rz)
+    if exact_box:
+        _add_outer(buf, 0, part0, n_f, 1.0, F, r, dim)
+        return
+    xa, xb, ya, yb, za, zb, inside = _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    if inside:
+        # fast path: both ends in the same bin of the grid -> ell = 1 there
+        ta = (xa - lo[0]) / width[0]
+        tb = (xb - lo[0]) / width[0]
+        ua = (ya - lo[1]) / width[1]
+        ub = (yb - lo[1]) / width[1]
+        if ta >= 0.0 and tb < nb[0] and ua >= 0.0 and ub < nb[1]:
+            ix = int(np.floor(ta))
+            iy = int(np.floor(ua))
+            iz = 0
+            same = ix == int(np.floor(tb)) and iy == int(np.floor(ub))
+            if dim == 3:
+                va = (za - lo[2]) / width[2]
+                vb = (zb - lo[2]) / width[2]
+                if va >= 0.0 and vb < nb[2]:
+                    iz = int(np.floor(va))
+                    same = same and iz == int(np.floor(vb))
+                else:
+                    same = False
+            if same:
+                a = (iz * nb[1] + iy) * nb[0] + ix
+                _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
+                return
+    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
     hix_r = lo[0] + nb[0] * width[0]
     hiy_r = lo[1] + nb[1] * width[1]
     hiz_r = lo[2] + nb[2] * width[2]
     for sy in range(sy0, sy1 + 1):
+        s_off = sy * le_offset
+        k0, k1 = _x_image_range(xa, xb, s_off, L[0], inside)
         for sz in range(sz0, sz1 + 1):
-            # x shifts k Lx + sy le_offset that can overlap [0, Lx)
-            s_off = sy * le_offset
-            k0 = 0
-            k1 = 0
-            if not inside:
-                k0 = int(np.ceil(-(xb + s_off) / Lx))
-                k1 = int(np.ceil((Lx - xa - s_off) / Lx)) - 1
             for k in range(k0, k1 + 1):
-                shx = k * Lx + s_off
-                shy = sy * Ly
-                shz = sz * Lz
-                # bounding-box test against the region
+                shx = k * L[0] + s_off
+                shy = sy * L[1]
+                shz = sz * L[2]
                 if xb + shx < lo[0] or xa + shx >= hix_r:
                     continue
                 if yb + shy < lo[1] or ya + shy >= hiy_r:
@@ -316,9 +488,9 @@ def _deposit_segment(
                                 x0 + shx,
                                 y0 + shy,
                                 z0 + shz,
-                                Dx,
-                                Dy,
-                                Dz,
+                                -rx,
+                                -ry,
+                                -rz,
                                 bx0,
                                 by0,
                                 bz0,
@@ -327,17 +499,296 @@ def _deposit_segment(
                                 bz1,
                                 dim,
                             )
-                            if ell <= 0.0:
-                                continue
-                            a = (iz * nb[1] + iy) * nb[0] + ix
-                            f = (ell * fx, ell * fy, ell * fz)
-                            r = (rx, ry, rz)
-                            for al in range(dim):
-                                for be in range(dim):
-                                    buf[a, part, al, be] += f[al] * r[be]
+                            if ell > 0.0:
+                                a = (iz * nb[1] + iy) * nb[0] + ix
+                                _add_outer(buf, a, part0, n_f, ell, F, r, dim)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
+def one_bin_pair_virial_rows(
+    pos,
+    vel_pred,
+    d,
+    P,
+    tag,
+    frozen,
+    start,
+    idx,
+    L,
+    dim,
+    le_offset,
+    le_dv,
+    h2,
+    inv_h,
+    f0,
+    a,
+    b,
+    sig_par,
+    sig_perp,
+    key,
+    noise_kind,
+    exact_box,
+    lo,
+    hi,
+    acc,
+):
+    """Per-row sums ``sum_{j>i} ell_ij f^p_ij (x) r_ij`` for ONE bin ``[lo, hi)``.
+
+    The single-bin case of ``bin_ik_stress`` (the default: one bin = the
+    core): the segment fraction ``ell`` is computed before the pair force, so
+    pairs that do not touch the region cost only a minimum image, and the 27
+    components (3 parts x 3 x 3) are summed in local scalars (registers).
+    ``exact_box``: the region is the whole box (ell = 1).
+
+    Args:
+        (as ``bin_ik_stress``); lo, hi: (3,) region corners.
+        acc: (N, 27) output, ``acc[i, 9 p + 3 al + be]`` with p = 0, 1, 2 the
+            conservative, dissipative, random part; rows are summed serially
+            by the caller.
+    """
+    n = pos.shape[0]
+    if dim == 2:
+        for i in prange(n):
+            s000 = 0.0
+            s001 = 0.0
+            s010 = 0.0
+            s011 = 0.0
+            s100 = 0.0
+            s101 = 0.0
+            s110 = 0.0
+            s111 = 0.0
+            s200 = 0.0
+            s201 = 0.0
+            s210 = 0.0
+            s211 = 0.0
+            for kk in range(start[i], start[i + 1]):
+                j = idx[kk]
+                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                    continue
+                dx, dy, dz, cr = minimum_image(
+                    pos[i, 0],
+                    pos[i, 1],
+                    pos[i, 2],
+                    pos[j, 0],
+                    pos[j, 1],
+                    pos[j, 2],
+                    L,
+                    dim,
+                    le_offset,
+                )
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
+                    continue
+                w = 1.0
+                if not exact_box:
+                    w = region_fraction(
+                        pos[i, 0],
+                        pos[i, 1],
+                        pos[i, 2],
+                        dx,
+                        dy,
+                        dz,
+                        L,
+                        dim,
+                        le_offset,
+                        lo,
+                        hi,
+                    )
+                    if w <= 0.0:
+                        continue
+                f = pair_force_parts_at(
+                    i,
+                    j,
+                    dx,
+                    dy,
+                    dz,
+                    cr,
+                    r2,
+                    vel_pred,
+                    d,
+                    P,
+                    tag,
+                    dim,
+                    le_dv,
+                    inv_h,
+                    f0,
+                    a,
+                    b,
+                    sig_par,
+                    sig_perp,
+                    key,
+                    noise_kind,
+                )
+                r = (dx, dy, dz)
+                s000 += w * f[0] * r[0]
+                s001 += w * f[0] * r[1]
+                s010 += w * f[1] * r[0]
+                s011 += w * f[1] * r[1]
+                s100 += w * f[3] * r[0]
+                s101 += w * f[3] * r[1]
+                s110 += w * f[4] * r[0]
+                s111 += w * f[4] * r[1]
+                s200 += w * f[6] * r[0]
+                s201 += w * f[6] * r[1]
+                s210 += w * f[7] * r[0]
+                s211 += w * f[7] * r[1]
+            acc[i, 0] = s000
+            acc[i, 1] = s001
+            acc[i, 3] = s010
+            acc[i, 4] = s011
+            acc[i, 9] = s100
+            acc[i, 10] = s101
+            acc[i, 12] = s110
+            acc[i, 13] = s111
+            acc[i, 18] = s200
+            acc[i, 19] = s201
+            acc[i, 21] = s210
+            acc[i, 22] = s211
+        return
+        for i in prange(n):
+            s000 = 0.0
+            s001 = 0.0
+            s002 = 0.0
+            s010 = 0.0
+            s011 = 0.0
+            s012 = 0.0
+            s020 = 0.0
+            s021 = 0.0
+            s022 = 0.0
+            s100 = 0.0
+            s101 = 0.0
+            s102 = 0.0
+            s110 = 0.0
+            s111 = 0.0
+            s112 = 0.0
+            s120 = 0.0
+            s121 = 0.0
+            s122 = 0.0
+            s200 = 0.0
+            s201 = 0.0
+            s202 = 0.0
+            s210 = 0.0
+            s211 = 0.0
+            s212 = 0.0
+            s220 = 0.0
+            s221 = 0.0
+            s222 = 0.0
+            for kk in range(start[i], start[i + 1]):
+                j = idx[kk]
+                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                    continue
+                dx, dy, dz, cr = minimum_image(
+                    pos[i, 0],
+                    pos[i, 1],
+                    pos[i, 2],
+                    pos[j, 0],
+                    pos[j, 1],
+                    pos[j, 2],
+                    L,
+                    dim,
+                    le_offset,
+                )
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
+                    continue
+                w = 1.0
+                if not exact_box:
+                    w = region_fraction(
+                        pos[i, 0],
+                        pos[i, 1],
+                        pos[i, 2],
+                        dx,
+                        dy,
+                        dz,
+                        L,
+                        dim,
+                        le_offset,
+                        lo,
+                        hi,
+                    )
+                    if w <= 0.0:
+                        continue
+                f = pair_force_parts_at(
+                    i,
+                    j,
+                    dx,
+                    dy,
+                    dz,
+                    cr,
+                    r2,
+                    vel_pred,
+                    d,
+                    P,
+                    tag,
+                    dim,
+                    le_dv,
+                    inv_h,
+                    f0,
+                    a,
+                    b,
+                    sig_par,
+                    sig_perp,
+                    key,
+                    noise_kind,
+                )
+                r = (dx, dy, dz)
+                s000 += w * f[0] * r[0]
+                s001 += w * f[0] * r[1]
+                s002 += w * f[0] * r[2]
+                s010 += w * f[1] * r[0]
+                s011 += w * f[1] * r[1]
+                s012 += w * f[1] * r[2]
+                s020 += w * f[2] * r[0]
+                s021 += w * f[2] * r[1]
+                s022 += w * f[2] * r[2]
+                s100 += w * f[3] * r[0]
+                s101 += w * f[3] * r[1]
+                s102 += w * f[3] * r[2]
+                s110 += w * f[4] * r[0]
+                s111 += w * f[4] * r[1]
+                s112 += w * f[4] * r[2]
+                s120 += w * f[5] * r[0]
+                s121 += w * f[5] * r[1]
+                s122 += w * f[5] * r[2]
+                s200 += w * f[6] * r[0]
+                s201 += w * f[6] * r[1]
+                s202 += w * f[6] * r[2]
+                s210 += w * f[7] * r[0]
+                s211 += w * f[7] * r[1]
+                s212 += w * f[7] * r[2]
+                s220 += w * f[8] * r[0]
+                s221 += w * f[8] * r[1]
+                s222 += w * f[8] * r[2]
+            acc[i, 0] = s000
+            acc[i, 1] = s001
+            acc[i, 2] = s002
+            acc[i, 3] = s010
+            acc[i, 4] = s011
+            acc[i, 5] = s012
+            acc[i, 6] = s020
+            acc[i, 7] = s021
+            acc[i, 8] = s022
+            acc[i, 9] = s100
+            acc[i, 10] = s101
+            acc[i, 11] = s102
+            acc[i, 12] = s110
+            acc[i, 13] = s111
+            acc[i, 14] = s112
+            acc[i, 15] = s120
+            acc[i, 16] = s121
+            acc[i, 17] = s122
+            acc[i, 18] = s200
+            acc[i, 19] = s201
+            acc[i, 20] = s202
+            acc[i, 21] = s210
+            acc[i, 22] = s211
+            acc[i, 23] = s212
+            acc[i, 24] = s220
+            acc[i, 25] = s221
+            acc[i, 26] = s222
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
 def bin_ik_stress(
     pos,
     vel_pred,
@@ -373,7 +824,8 @@ def bin_ik_stress(
         pos: (N,3) positions [length], inside the box.
         vel_pred: (N,3) the velocities that entered f^D (``state.vel_pred``).
         d, P, tag, frozen: number density, p/d^2, tags, frozen flags (N,).
-        start, idx: CSR Verlet list (``sim.nlist``).
+        start, idx: CSR Verlet list (``sim.nlist``, full or half: only
+            ``j > i`` entries are used).
         L, dim, le_offset, le_dv: box (3,), dimension, Lees-Edwards offset
             and velocity jump.
         h2 .. noise_kind: ``sim.pair_force_args()`` of the current step.
@@ -387,31 +839,55 @@ def bin_ik_stress(
     """
     n = pos.shape[0]
     n_bins = out.shape[0]
+    hi = np.empty(3)
+    for k in range(3):
+        hi[k] = lo[k] + nb[k] * width[k]
     buf = np.zeros((n_chunks, n_bins, N_PARTS, 3, 3))
     for c in prange(n_chunks):
         i0 = (c * n) // n_chunks
         i1 = ((c + 1) * n) // n_chunks
         bc = buf[c]
         for i in range(i0, i1):
+            x0 = pos[i, 0]
+            y0 = pos[i, 1]
+            z0 = pos[i, 2]
             for kk in range(start[i], start[i + 1]):
                 j = idx[kk]
-                if j <= i:
+                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
                     continue
-                if frozen[i] != 0 and frozen[j] != 0:
+                dx, dy, dz, cr = minimum_image(
+                    x0, y0, z0, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
+                )
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
                     continue
-                q = pair_force_parts(
+                if not exact_box:
+                    # cheap reject of segments that miss the grid entirely
+                    xa, xb, ya, yb, za, zb, inside = _segment_bbox(
+                        x0, y0, z0, dx, dy, dz, L, dim
+                    )
+                    if inside and (
+                        xb < lo[0]
+                        or xa >= hi[0]
+                        or yb < lo[1]
+                        or ya >= hi[1]
+                        or (dim == 3 and (zb < lo[2] or za >= hi[2]))
+                    ):
+                        continue
+                f = pair_force_parts_at(
                     i,
                     j,
-                    pos,
+                    dx,
+                    dy,
+                    dz,
+                    cr,
+                    r2,
                     vel_pred,
                     d,
                     P,
                     tag,
-                    L,
                     dim,
-                    le_offset,
                     le_dv,
-                    h2,
                     inv_h,
                     f0,
                     a,
@@ -421,21 +897,13 @@ def bin_ik_stress(
                     key,
                     noise_kind,
                 )
-                if not q[0]:
-                    continue
-                rx = q[1]
-                ry = q[2]
-                rz = q[3]
-                x0 = pos[i, 0]
-                y0 = pos[i, 1]
-                z0 = pos[i, 2]
                 _deposit_segment(
                     x0,
                     y0,
                     z0,
-                    -rx,
-                    -ry,
-                    -rz,
+                    dx,
+                    dy,
+                    dz,
                     L,
                     dim,
                     le_offset,
@@ -443,63 +911,13 @@ def bin_ik_stress(
                     width,
                     nb,
                     exact_box,
-                    q[4],
-                    q[5],
-                    q[6],
-                    rx,
-                    ry,
-                    rz,
-                    bc,
+                    f,
                     PART_CONSERVATIVE,
-                )
-                _deposit_segment(
-                    x0,
-                    y0,
-                    z0,
-                    -rx,
-                    -ry,
-                    -rz,
-                    L,
-                    dim,
-                    le_offset,
-                    lo,
-                    width,
-                    nb,
-                    exact_box,
-                    q[7],
-                    q[8],
-                    q[9],
-                    rx,
-                    ry,
-                    rz,
+                    3,
                     bc,
-                    PART_DISSIPATIVE,
-                )
-                _deposit_segment(
-                    x0,
-                    y0,
-                    z0,
-                    -rx,
-                    -ry,
-                    -rz,
-                    L,
-                    dim,
-                    le_offset,
-                    lo,
-                    width,
-                    nb,
-                    exact_box,
-                    q[10],
-                    q[11],
-                    q[12],
-                    rx,
-                    ry,
-                    rz,
-                    bc,
-                    PART_RANDOM,
                 )
     for a_ in range(n_bins):
-        for p in (PART_CONSERVATIVE, PART_DISSIPATIVE, PART_RANDOM):
+        for p in range(PART_CONSERVATIVE, PART_RANDOM + 1):
             for al in range(3):
                 for be in range(3):
                     s = 0.0
@@ -535,13 +953,14 @@ def bin_extra_pair_virial(
             dim,
             le_offset,
         )
+        F = (f_ij[k, 0], f_ij[k, 1], f_ij[k, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         _deposit_segment(
             pos[i, 0],
             pos[i, 1],
             pos[i, 2],
-            -rx,
-            -ry,
-            -rz,
+            rx,
+            ry,
+            rz,
             L,
             dim,
             le_offset,
@@ -549,14 +968,10 @@ def bin_extra_pair_virial(
             width,
             nb,
             exact_box,
-            f_ij[k, 0],
-            f_ij[k, 1],
-            f_ij[k, 2],
-            rx,
-            ry,
-            rz,
-            out,
+            F,
             part,
+            1,
+            out,
         )
 
 
@@ -648,12 +1063,12 @@ def global_pair_virial(
                 key,
                 noise_kind,
             )
-            if not q[0]:
+            inside, r, f = q
+            if not inside:
                 continue
-            r = (q[1], q[2], q[3])
-            fC = (q[4], q[5], q[6])
-            fD = (q[7], q[8], q[9])
-            fR = (q[10], q[11], q[12])
+            fC = (f[0], f[1], f[2])
+            fD = (f[3], f[4], f[5])
+            fR = (f[6], f[7], f[8])
             for al in range(dim):
                 for be in range(dim):
                     rows[i, 0, al, be] += fC[al] * r[be]
@@ -729,17 +1144,58 @@ def pair_force_sums(
                 key,
                 noise_kind,
             )
-            if not q[0]:
+            inside, r, f = q
+            if not inside:
                 continue
-            f = (q[4] + q[7] + q[10], q[5] + q[8] + q[11], q[6] + q[9] + q[12])
+            ft = (f[0] + f[3] + f[6], f[1] + f[4] + f[7], f[2] + f[5] + f[8])
             for al in range(3):
                 if frozen[i] == 0:
-                    force[i, al] += f[al]
+                    force[i, al] += ft[al]
                 if frozen[j] == 0:
-                    force[j, al] -= f[al]
+                    force[j, al] -= ft[al]
 
 
 # -- Python side ----------------------------------------------------------------
+@njit(cache=True)
+def build_half_list(start, idx):
+    """CSR half list: the neighbours ``j > i`` of each row of a full list."""
+    n = start.shape[0] - 1
+    hstart = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for k in range(start[i], start[i + 1]):
+            if idx[k] > i:
+                c += 1
+        hstart[i + 1] = hstart[i] + c
+    hidx = np.empty(max(hstart[n], 1), dtype=np.int32)
+    for i in range(n):
+        p = hstart[i]
+        for k in range(start[i], start[i + 1]):
+            if idx[k] > i:
+                hidx[p] = idx[k]
+                p += 1
+    return hstart, hidx
+
+
+_HALF_LISTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def half_neighbor_list(nlist) -> tuple[np.ndarray, np.ndarray]:
+    """Half (j > i) CSR list of ``sim.nlist``, rebuilt only when the list is.
+
+    Particles are re-sorted only at list rebuilds, so the half list stays
+    valid until the next build (tracked by ``nlist.n_builds``). Halving the
+    list removes the ``j > i`` branch from the stress pass.
+    """
+    key = (nlist.n_builds, id(nlist.idx), nlist.counts.shape[0])
+    hit = _HALF_LISTS.get(nlist)
+    if hit is not None and hit[0] == key:
+        return hit[1], hit[2]
+    hstart, hidx = build_half_list(nlist.start, nlist.idx)
+    _HALF_LISTS[nlist] = (key, hstart, hidx)
+    return hstart, hidx
+
+
 BondedFn = Callable[[object], tuple[np.ndarray, np.ndarray, np.ndarray]]
 StreamingFn = Callable[[np.ndarray], np.ndarray]
 
@@ -836,7 +1292,11 @@ def peculiar_velocity(
 
 
 def ik_stress_sums(
-    sim, grid: BinGrid, streaming: StreamingFn | None = None, bonded=None
+    sim,
+    grid: BinGrid,
+    streaming: StreamingFn | None = None,
+    bonded=None,
+    force_clipping: bool = False,
 ) -> np.ndarray:
     """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
 
@@ -845,33 +1305,59 @@ def ik_stress_sums(
         grid: the bins. streaming: the streaming field (callable) or None.
         bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``
             of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
+        force_clipping: use the general segment-clipping path even for the
+            whole box as one bin (for tests).
 
     Returns:
         (n_bins, N_PARTS, 3, 3) sums [force length].
     """
-    st, nl = sim.state, sim.nlist
+    st = sim.state
+    start, idx = half_neighbor_list(sim.nlist)
     out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
-    bin_ik_stress(
-        st.pos,
-        st.vel_pred,
-        st.d,
-        st.P,
-        st.tag,
-        st.frozen,
-        nl.start,
-        nl.idx,
-        sim.L,
-        st.dim,
-        sim.le_offset,
-        sim.le_dv,
-        *sim.pair_force_args(),
-        grid.lo,
-        grid.width,
-        grid.nb,
-        grid.exact_box,
-        min(N_CHUNKS, max(st.n, 1)),
-        out,
-    )
+    if grid.n_bins == 1 and not force_clipping:
+        acc = np.zeros((st.n, 27))
+        one_bin_pair_virial_rows(
+            st.pos,
+            st.vel_pred,
+            st.d,
+            st.P,
+            st.tag,
+            st.frozen,
+            start,
+            idx,
+            sim.L,
+            st.dim,
+            sim.le_offset,
+            sim.le_dv,
+            *sim.pair_force_args(),
+            grid.exact_box,
+            grid.lo,
+            grid.hi,
+            acc,
+        )
+        out[0, 1:4] = acc.sum(axis=0).reshape(3, 3, 3)
+    else:
+        bin_ik_stress(
+            st.pos,
+            st.vel_pred,
+            st.d,
+            st.P,
+            st.tag,
+            st.frozen,
+            start,
+            idx,
+            sim.L,
+            st.dim,
+            sim.le_offset,
+            sim.le_dv,
+            *sim.pair_force_args(),
+            grid.lo,
+            grid.width,
+            grid.nb,
+            grid.exact_box and not force_clipping,
+            min(N_CHUNKS, max(st.n, 1)),
+            out,
+        )
     vpec = peculiar_velocity(st.vel, st.pos, streaming)
     bin_kinetic(
         st.pos, vpec, st.mass, st.frozen, grid.lo, grid.width, grid.nb, st.dim, out
