@@ -1,0 +1,287 @@
+"""IK stress in bins: segment fractions, bin/whole/global identities, forces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vrheo as vr
+from tests.conftest import make_fluid_sim
+from vrheo.flow.lees_edwards import LeesEdwardsSimulation
+from vrheo.measure.stress import (
+    N_PARTS,
+    PART_BONDED,
+    PART_KINETIC,
+    BinGrid,
+    StressSampler,
+    bin_extra_pair_virial,
+    global_virial_stress,
+    ik_stress,
+    ik_stress_sums,
+    pair_force_sums,
+    region_fraction,
+    total_stress,
+)
+
+
+def _random_segments(rng, L, dim, n, max_len):
+    pos = np.zeros((n, 3))
+    pos[:, :dim] = rng.uniform(0, 1, (n, dim)) * L[:dim]
+    r = np.zeros((n, 3))
+    r[:, :dim] = rng.uniform(-max_len, max_len, (n, dim))
+    return pos, r
+
+
+@pytest.mark.parametrize(
+    ("dim", "edges", "bins", "offset"),
+    [
+        (2, (4.0, 3.2, 1.0), (3, 5), 0.0),
+        (2, (4.0, 3.2, 1.0), (4, 3), 1.37),  # Lees-Edwards images
+        (3, (2.4, 2.0, 1.8), (2, 3, 2), 0.0),
+        (3, (2.4, 2.0, 1.8), (3, 2, 2), 0.55),
+    ],
+)
+def test_segment_fractions_sum_to_one_over_tiling_bins(rng, dim, edges, bins, offset):
+    L = np.array(edges)
+    grid = BinGrid(L, dim, None, bins)
+    pos, r = _random_segments(rng, L, dim, 400, 0.8)
+    # unit force along x: out[a, part, 0, b] = ell^a r_b  ->  sum_a = r_b
+    f = np.zeros((400, 3))
+    f[:, 0] = 1.0
+    # put each segment's far end as a particle so that minimum_image gives r
+    tot = np.zeros((grid.n_bins, N_PARTS, 3, 3))
+    for k in range(400):
+        p2 = np.zeros((2, 3))
+        p2[0] = pos[k]
+        far = pos[k] - r[k]
+        # fold the far end into the box the Lees-Edwards way
+        cy = np.floor(far[1] / L[1])
+        far[1] -= cy * L[1]
+        far[0] -= cy * offset
+        far[:dim] -= L[:dim] * np.floor(far[:dim] / L[:dim])
+        p2[1] = far
+        bin_extra_pair_virial(
+            p2,
+            np.array([0]),
+            np.array([1]),
+            f[k : k + 1],
+            L,
+            dim,
+            offset,
+            grid.lo,
+            grid.width,
+            grid.nb,
+            False,
+            PART_BONDED,
+            tot,
+        )
+        ell = [
+            region_fraction(
+                p2[0, 0],
+                p2[0, 1],
+                p2[0, 2],
+                r[k, 0],
+                r[k, 1],
+                r[k, 2],
+                L,
+                dim,
+                offset,
+                grid.lo + grid.width * np.array(ix),
+                grid.lo + grid.width * (np.array(ix) + 1),
+            )
+            for ix in np.ndindex(*grid.nb[::-1])
+            for ix in [ix[::-1]]
+        ]
+        assert sum(ell) == pytest.approx(1.0, abs=1e-12)
+        assert min(ell) >= 0.0
+    np.testing.assert_allclose(
+        tot[:, PART_BONDED, 0, :dim].sum(axis=0), r[:, :dim].sum(axis=0), atol=1e-10
+    )
+
+
+def test_region_fraction_of_straight_segment():
+    L = np.array([4.0, 4.0, 1.0])
+    lo = np.array([1.0, 0.0, 0.0])
+    hi = np.array([2.0, 4.0, 1.0])
+    # segment from x=0.5 to x=2.5 at y=1: half of it lies in [1, 2)
+    ell = region_fraction(0.5, 1.0, 0.0, -2.0, 0.0, 0.0, L, 2, 0.0, lo, hi)
+    assert ell == pytest.approx(0.5)
+    # crossing the periodic x face: from x=3.8 to x=4.6 == 0.6 (outside)
+    ell = region_fraction(3.8, 1.0, 0.0, -0.8, 0.0, 0.0, L, 2, 0.0, lo, hi)
+    assert ell == 0.0
+    lo2 = np.array([0.0, 0.0, 0.0])
+    hi2 = np.array([0.3, 4.0, 1.0])
+    ell = region_fraction(3.8, 1.0, 0.0, -0.8, 0.0, 0.0, L, 2, 0.0, lo2, hi2)
+    assert ell == pytest.approx(0.3 / 0.8)
+
+
+@pytest.fixture(scope="module")
+def sheared_sim():
+    """A small jittered 2D fluid in Lees-Edwards shear after a few steps."""
+    box = vr.Box((3.2, 4.0))
+    pos = vr.lattice_positions(box, 0.2)
+    from vrheo.geometry.lattice import jitter
+
+    pos = jitter(pos, box, 0.05, 7)
+    n = pos.shape[0]
+    m = box.volume / n
+    st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, 3), mass=m)
+    sim = LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), gamma_dot=2.0, seed=5)
+    sim.run(60)
+    assert sim.le_offset != 0.0
+    return sim
+
+
+@pytest.fixture(scope="module")
+def sim3d():
+    sim = make_fluid_sim(dim=3, edge=2.0, seed=4, dt=None, jitter=0.04)
+    sim.run(10)
+    return sim
+
+
+@pytest.mark.parametrize("which", ["sheared", "3d"])
+def test_bins_average_equals_whole_region(which, sheared_sim, sim3d):
+    sim = sheared_sim if which == "sheared" else sim3d
+    dim = sim.state.dim
+    stream = getattr(sim, "streaming_velocity", None)
+    L = sim.L
+    lo = 0.15 * L[:dim]
+    hi = 0.85 * L[:dim]
+    bins = (3, 4) if dim == 2 else (2, 3, 2)
+    whole = ik_stress(sim, (lo, hi), 1, stream)
+    split = ik_stress(sim, (lo, hi), bins, stream)
+    np.testing.assert_allclose(split.mean(axis=0), whole[0], rtol=0, atol=1e-11)
+    # and the same for the whole box tiled by bins against the global virial
+    glob = global_virial_stress(sim, stream)
+    tiled = ik_stress(sim, None, bins, stream)
+    np.testing.assert_allclose(tiled.mean(axis=0), glob, rtol=0, atol=1e-11)
+    assert np.abs(glob[1:4]).max() > 1.0  # the test is not vacuous
+
+
+@pytest.mark.parametrize("which", ["sheared", "3d"])
+def test_whole_box_single_bin_equals_global_virial(which, sheared_sim, sim3d):
+    sim = sheared_sim if which == "sheared" else sim3d
+    stream = getattr(sim, "streaming_velocity", None)
+    glob = global_virial_stress(sim, stream)
+    grid = BinGrid(sim.L, sim.state.dim)
+    fast = -ik_stress_sums(sim, grid, stream)[0] / grid.volume
+    clip = -ik_stress_sums(sim, grid, stream, force_clipping=True)[0] / grid.volume
+    np.testing.assert_allclose(fast, glob, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(clip, glob, rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+def test_stress_pair_forces_equal_integrator_forces(case):
+    if case == "lees_edwards":
+        box = vr.Box((3.2, 3.2))
+        pos = vr.lattice_positions(box, 0.2)
+        n = pos.shape[0]
+        m = box.volume / n
+        st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, 1), mass=m)
+        sim = LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), 3.0, seed=2)
+    elif case == "a_term":
+        # zeta below (D+2)/D eta: a > 0 exercises sdpd_pair_perp
+        sim = make_fluid_sim(dim=3, edge=2.0, seed=2, dt=None, zeta=1.0)
+        assert sim.fluid.a > 0
+    else:
+        sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
+        if case == "frozen":
+            fr = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
+            sim.state.frozen[:] = fr
+    sim.run(25)
+    st, nl = sim.state, sim.nlist
+    f = np.zeros((st.n, 3))
+    pair_force_sums(
+        st.pos,
+        st.vel_pred,
+        st.d,
+        st.P,
+        st.tag,
+        st.frozen,
+        nl.start,
+        nl.idx,
+        sim.L,
+        st.dim,
+        sim.le_offset,
+        sim.le_dv,
+        *sim.pair_force_args(),
+        f,
+    )
+    scale = np.abs(st.force).max()
+    assert scale > 10.0
+    np.testing.assert_allclose(f, st.force, rtol=0, atol=1e-12 * scale)
+
+
+def test_bonded_hook_matches_global(sheared_sim):
+    sim = sheared_sim
+    st = sim.state
+    rng = np.random.default_rng(3)
+    i = rng.integers(0, st.n, 30)
+    j = (i + 1 + rng.integers(0, st.n - 1, 30)) % st.n
+    f = rng.normal(size=(30, 3))
+    f[:, 2] = 0.0
+
+    def bonded(_sim):
+        return i, j, f
+
+    glob = global_virial_stress(sim, None, bonded)
+    tiled = ik_stress(sim, None, (4, 4), None, bonded)
+    np.testing.assert_allclose(tiled.mean(axis=0), glob, atol=1e-12)
+    assert np.abs(glob[PART_BONDED]).max() > 0
+
+
+def test_sampler_series_and_mean_consistent(sheared_sim):
+    sim = sheared_sim
+    lo, hi = (0.4, 0.4), (2.8, 3.6)
+    samp = StressSampler(
+        (lo, hi), bins=(2, 3), period=2, streaming=sim.streaming_velocity
+    )
+    sim.add(samp)
+    sim.run(10)
+    sim.operations.remove(samp)
+    assert samp.n_samples == 5
+    assert samp.series.shape == (5, N_PARTS, 3, 3)
+    np.testing.assert_allclose(
+        samp.mean.mean(axis=0), samp.series.mean(axis=0), atol=1e-11
+    )
+    tot = samp.total_series(include_random=False)
+    np.testing.assert_allclose(tot, total_stress(samp.series) - samp.series[:, 3])
+
+
+def test_kinetic_part_at_equilibrium_is_minus_n_kT():
+    """Kinetic part = -n kT_kin I: isotropic, off-diagonal 0 within error.
+
+    kT_kin is the measured kinetic temperature of the same samples
+    (``measure.thermo``); its distance from the input kT is an integrator
+    (time-step) property checked in tests/physics/test_rheometry.py.
+    """
+    from vrheo.measure.statistics import mean_with_error
+    from vrheo.measure.thermo import kinetic_temperature
+
+    sim = make_fluid_sim(dim=2, edge=3.2, seed=11, dt=None, jitter=0.05)
+    sim.run(300)
+    samp = StressSampler(period=5)
+    kts = []
+
+    class RecordT:
+        period = 5
+
+        def __call__(self, s):
+            kts.append(kinetic_temperature(s.state.vel, s.state.mass, 2))
+
+    sim.add(samp)
+    sim.add(RecordT())
+    sim.run(1500)
+    n = sim.state.n / sim.state.box.volume
+    kin = samp.series[:, PART_KINETIC]
+    # sample by sample: trace of the kinetic part = -D n kT_kin
+    np.testing.assert_allclose(
+        -np.trace(kin, axis1=1, axis2=2) / (2 * n), np.array(kts), rtol=1e-12
+    )
+    xx = mean_with_error(kin[:, 0, 0] / -n)
+    yy = mean_with_error(kin[:, 1, 1] / -n)
+    xy = mean_with_error(kin[:, 0, 1] / n)
+    assert abs(xx.mean - yy.mean) < 3 * np.hypot(xx.sem, yy.sem)
+    assert abs(xy.mean) < 3 * xy.sem
+    assert abs(xx.mean - np.mean(kts)) < 3 * xx.sem
+    assert np.all(kin[:, 2, :] == 0) and np.all(kin[:, :, 2] == 0)
