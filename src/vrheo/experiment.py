@@ -32,7 +32,7 @@ from .geometry.box import Box
 from .geometry.lattice import lattice_positions, maxwell_boltzmann
 from .integrate.timestep import time_step_limits
 from .io.config import ExperimentConfig, resolve_dt
-from .measure.stress import PART_NAMES, BinGrid, ik_stress_sums
+from .measure.stress import PART_NAMES, PART_RANDOM, BinGrid, ik_stress_sums
 from .measure.thermo import kinetic_temperature
 from .physics.fluid import SDPDFluid
 from .simulation.simulation import Simulation
@@ -155,12 +155,16 @@ class Recorder:
     of the peculiar velocities ``v - v_bar(r)``, the mean mass density, the
     mean Tait pressure and the region's IK stress tensor (physics.md 7,
     ``vrheo.measure.stress.ik_stress_sums``: one pair pass gives the slab
-    stresses and, summed, the region stress). After the equilibration steps
-    it also accumulates the slab profiles across ``profile_axis`` (number and
-    mass density, velocity, peculiar temperature, stress by part) and a
-    velocity map of the region on bins of edge ~``map_bin`` (counts and
-    momenta), from which the measured velocity gradient and the relative L2
-    error against the target field are computed.
+    stresses and, summed, the region stress). The random-force virial is left
+    out of the reported stress unless ``random_stress``: it has zero mean
+    and, at the paper's parameters, ~12x the standard deviation of all other
+    parts together.
+
+    After the equilibration steps it also accumulates the slab profiles
+    across ``profile_axis`` (number and mass density, velocity, peculiar
+    temperature, stress by part) and a velocity map of the region on bins of
+    edge ~``map_bin`` (counts and momenta), from which the measured velocity
+    gradient and the relative L2 error against the target field follow.
     """
 
     def __init__(
@@ -173,8 +177,10 @@ class Recorder:
         axis: int,
         streaming: Callable[[np.ndarray], np.ndarray] | None,
         map_bin: float,
+        random_stress: bool = False,
     ) -> None:
         self.period = int(period)
+        self.random_stress = bool(random_stress)
         self.start = int(start)
         self.dim = dim
         self.lo, self.hi = (np.asarray(r, dtype=np.float64) for r in region)
@@ -225,7 +231,10 @@ class Recorder:
         rho = float(np.mean(st.mass[mob] * st.d[mob])) if mob.any() else math.nan
         p_eos = float(np.mean(st.p[mob])) if mob.any() else math.nan
         sums = ik_stress_sums(sim, self.grid, self.streaming)  # (nb, parts, 3, 3)
-        sigma = -sums.sum(axis=(0, 1)) / self.grid.volume
+        parts = -sums.sum(axis=0) / self.grid.volume  # (parts, 3, 3)
+        sigma = parts.sum(axis=0)
+        if not self.random_stress:
+            sigma = sigma - parts[PART_RANDOM]
         self.rows.append(
             [float(st.step), st.time, kT, rho, p_eos]
             + [sigma[a, b] for a, b in _COMPONENTS[D]]
@@ -486,6 +495,7 @@ class Experiment:
             AXES[m.profile_axis],
             self.streaming,
             map_bin=0.5 * cfg.h,
+            random_stress=m.random_stress,
         )
         # sample before the imposition resets Omega_bc (the core is untouched)
         self.sim.add(self.recorder)

@@ -28,6 +28,11 @@ def _figure(n_panels: int, ncols: int = 2, size: float = 3.2):
     return fig, axes
 
 
+def _legend(ax) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+
+
 def _png(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
@@ -57,7 +62,7 @@ def time_series_png(
         ax.set_xlabel("step")
         ax.set_ylabel(labels.get(c, c))
     if cols:
-        axes[0].legend(fontsize=7)
+        _legend(axes[0])
     return _png(fig)
 
 
@@ -94,7 +99,7 @@ def profiles_png(
                     lw=1,
                     label=f"target v_{_AXIS_NAMES[c]}",
                 )
-        ax.legend(fontsize=7)
+        _legend(ax)
     ax.set_xlabel(axis)
     ax.set_ylabel("velocity")
     ax = axes[3]
@@ -102,7 +107,7 @@ def profiles_png(
         s = np.asarray(profiles["stress"]).sum(axis=1)  # total over parts
         ax.plot(x, s[:, 0, 1], "o-", ms=3, label="sigma_xy")
         ax.plot(x, s[:, 0, 0] - s[:, 1, 1], "s-", ms=3, label="sigma_xx - sigma_yy")
-        ax.legend(fontsize=7)
+        _legend(ax)
     ax.set_xlabel(axis)
     ax.set_ylabel("stress")
     return _png(fig)
@@ -130,7 +135,7 @@ def stress_histogram_png(
     ax.set_xlabel("stress")
     ax.set_ylabel("probability density")
     if cols:
-        ax.legend(fontsize=7)
+        _legend(ax)
     return _png(fig)
 
 
@@ -148,7 +153,7 @@ def flow_curve_png(
     ax.errorbar(rates, values, yerr=errors, fmt="o", capsize=3)
     if reference is not None:
         ax.axhline(reference, color="0.5", ls="--", lw=1, label="input")
-        ax.legend(fontsize=7)
+        _legend(ax)
     if np.all(np.asarray(rates) > 0) and len(rates) > 1:
         ax.set_xscale("log")
     ax.set_xlabel(xlabel)

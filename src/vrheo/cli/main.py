@@ -107,7 +107,7 @@ def _progress_text(p, label: str = "") -> str:
         est = f"  {name} = {_fmt(v, e)}"
     return (
         f"{label}step {p.step}/{p.end} ({100 * p.step / max(p.end, 1):.0f}%)  "
-        f"{p.steps_per_s:.0f} steps/s  ETA {eta_txt}{est}"
+        f"{p.steps_per_s:.3g} steps/s  ETA {eta_txt}{est}"
     )
 
 
@@ -139,7 +139,7 @@ class _RichProgress:
         if p.estimate is not None:
             name, v, e = p.estimate
             est = f"{name} = {_fmt(v, e)}"
-        rate = f"{p.steps_per_s:.0f} steps/s"
+        rate = f"{p.steps_per_s:.3g} steps/s"
         if self.task is None:
             self.task = self.bar.add_task(
                 self.label, total=p.end, completed=p.step, rate=rate, estimate=est

@@ -135,8 +135,11 @@ class FlowConfig(BaseModel):
     )
     field_file: str | None = Field(
         None,
-        description="user velocity field on a regular grid over the box: .npy or "
-        ".npz (array 'velocity') of shape (n_1, ..., n_D, D), n_k >= 2",
+        description="user velocity field on a regular grid whose first and last "
+        "nodes are the corners of the outer box of Omega_bc, [l_0, l_0 + l + "
+        "2 l_bc] per axis (multilinear interpolation): .npy, or .npz with an "
+        "array 'velocity', of shape (n_1, ..., n_D, D), n_k >= 2; set "
+        "preset = 'none'",
     )
     method: Literal["boundary", "lees_edwards"] = Field(
         "boundary",
@@ -197,6 +200,12 @@ class MeasurementConfig(BaseModel):
     )
     sample_every: int = Field(10, ge=1, description="sampling period [steps]")
     bins: int = Field(20, ge=1, description="number of slabs of the profiles (along y)")
+    random_stress: bool = Field(
+        False,
+        description="include the random-force virial in the reported stress "
+        "(zero mean, variance ~ 1/dt: omitted by default as an unbiased "
+        "variance reduction, physics.md 7; the profiles keep every part)",
+    )
     profile_axis: Literal["x", "y", "z"] = Field(
         "y", description="axis across which the profiles are binned"
     )

@@ -1,0 +1,55 @@
+"""Every example runs for a few steps (``--steps 10``) and every sweep checks.
+
+A smoke test: each file validates, builds its system, integrates, samples and
+writes its run folder. The 3D example runs 2 steps (32768 particles).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+FILES = sorted(EXAMPLES.glob("*.toml"))
+RUNS = [f for f in FILES if "sweep" not in tomllib.loads(f.read_text())]
+SWEEPS = [f for f in FILES if f not in RUNS]
+
+
+def vrheo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "vrheo.cli.main", *args],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=170,
+    )  # fmt: skip
+
+
+def test_there_are_examples_with_headers():
+    assert len(RUNS) >= 5 and SWEEPS
+    for f in FILES:
+        head = f.read_text().splitlines()[:3]
+        assert all(line.startswith("#") for line in head), f.name
+        assert "minute" in f.read_text().split("name =")[0] or "s on" in f.read_text()
+
+
+@pytest.mark.parametrize("path", RUNS, ids=[f.stem for f in RUNS])
+def test_example_runs_a_few_steps(tmp_path, path):
+    steps = "2" if "3d" in path.stem else "10"
+    out = tmp_path / path.stem
+    r = vrheo("run", str(path), "--steps", steps, "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    res = json.loads((out / "results.json").read_text())
+    assert res["finished"] and res["step"] == int(steps)
+    assert (out / "report.html").exists()
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[f.stem for f in SWEEPS])
+def test_sweep_example_checks(tmp_path, path):
+    r = vrheo("check", str(path), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "ok: the sweep file is valid" in r.stdout
