@@ -645,147 +645,147 @@ def one_bin_pair_virial_rows(
             acc[i, 21] = s210
             acc[i, 22] = s211
         return
-        for i in prange(n):
-            s000 = 0.0
-            s001 = 0.0
-            s002 = 0.0
-            s010 = 0.0
-            s011 = 0.0
-            s012 = 0.0
-            s020 = 0.0
-            s021 = 0.0
-            s022 = 0.0
-            s100 = 0.0
-            s101 = 0.0
-            s102 = 0.0
-            s110 = 0.0
-            s111 = 0.0
-            s112 = 0.0
-            s120 = 0.0
-            s121 = 0.0
-            s122 = 0.0
-            s200 = 0.0
-            s201 = 0.0
-            s202 = 0.0
-            s210 = 0.0
-            s211 = 0.0
-            s212 = 0.0
-            s220 = 0.0
-            s221 = 0.0
-            s222 = 0.0
-            for kk in range(start[i], start[i + 1]):
-                j = idx[kk]
-                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
-                    continue
-                dx, dy, dz, cr = minimum_image(
+    for i in prange(n):
+        s000 = 0.0
+        s001 = 0.0
+        s002 = 0.0
+        s010 = 0.0
+        s011 = 0.0
+        s012 = 0.0
+        s020 = 0.0
+        s021 = 0.0
+        s022 = 0.0
+        s100 = 0.0
+        s101 = 0.0
+        s102 = 0.0
+        s110 = 0.0
+        s111 = 0.0
+        s112 = 0.0
+        s120 = 0.0
+        s121 = 0.0
+        s122 = 0.0
+        s200 = 0.0
+        s201 = 0.0
+        s202 = 0.0
+        s210 = 0.0
+        s211 = 0.0
+        s212 = 0.0
+        s220 = 0.0
+        s221 = 0.0
+        s222 = 0.0
+        for kk in range(start[i], start[i + 1]):
+            j = idx[kk]
+            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                continue
+            dx, dy, dz, cr = minimum_image(
+                pos[i, 0],
+                pos[i, 1],
+                pos[i, 2],
+                pos[j, 0],
+                pos[j, 1],
+                pos[j, 2],
+                L,
+                dim,
+                le_offset,
+            )
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= h2:
+                continue
+            w = 1.0
+            if not exact_box:
+                w = region_fraction(
                     pos[i, 0],
                     pos[i, 1],
                     pos[i, 2],
-                    pos[j, 0],
-                    pos[j, 1],
-                    pos[j, 2],
-                    L,
-                    dim,
-                    le_offset,
-                )
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h2:
-                    continue
-                w = 1.0
-                if not exact_box:
-                    w = region_fraction(
-                        pos[i, 0],
-                        pos[i, 1],
-                        pos[i, 2],
-                        dx,
-                        dy,
-                        dz,
-                        L,
-                        dim,
-                        le_offset,
-                        lo,
-                        hi,
-                    )
-                    if w <= 0.0:
-                        continue
-                f = pair_force_parts_at(
-                    i,
-                    j,
                     dx,
                     dy,
                     dz,
-                    cr,
-                    r2,
-                    vel_pred,
-                    d,
-                    P,
-                    tag,
+                    L,
                     dim,
-                    le_dv,
-                    inv_h,
-                    f0,
-                    a,
-                    b,
-                    sig_par,
-                    sig_perp,
-                    key,
-                    noise_kind,
+                    le_offset,
+                    lo,
+                    hi,
                 )
-                r = (dx, dy, dz)
-                s000 += w * f[0] * r[0]
-                s001 += w * f[0] * r[1]
-                s002 += w * f[0] * r[2]
-                s010 += w * f[1] * r[0]
-                s011 += w * f[1] * r[1]
-                s012 += w * f[1] * r[2]
-                s020 += w * f[2] * r[0]
-                s021 += w * f[2] * r[1]
-                s022 += w * f[2] * r[2]
-                s100 += w * f[3] * r[0]
-                s101 += w * f[3] * r[1]
-                s102 += w * f[3] * r[2]
-                s110 += w * f[4] * r[0]
-                s111 += w * f[4] * r[1]
-                s112 += w * f[4] * r[2]
-                s120 += w * f[5] * r[0]
-                s121 += w * f[5] * r[1]
-                s122 += w * f[5] * r[2]
-                s200 += w * f[6] * r[0]
-                s201 += w * f[6] * r[1]
-                s202 += w * f[6] * r[2]
-                s210 += w * f[7] * r[0]
-                s211 += w * f[7] * r[1]
-                s212 += w * f[7] * r[2]
-                s220 += w * f[8] * r[0]
-                s221 += w * f[8] * r[1]
-                s222 += w * f[8] * r[2]
-            acc[i, 0] = s000
-            acc[i, 1] = s001
-            acc[i, 2] = s002
-            acc[i, 3] = s010
-            acc[i, 4] = s011
-            acc[i, 5] = s012
-            acc[i, 6] = s020
-            acc[i, 7] = s021
-            acc[i, 8] = s022
-            acc[i, 9] = s100
-            acc[i, 10] = s101
-            acc[i, 11] = s102
-            acc[i, 12] = s110
-            acc[i, 13] = s111
-            acc[i, 14] = s112
-            acc[i, 15] = s120
-            acc[i, 16] = s121
-            acc[i, 17] = s122
-            acc[i, 18] = s200
-            acc[i, 19] = s201
-            acc[i, 20] = s202
-            acc[i, 21] = s210
-            acc[i, 22] = s211
-            acc[i, 23] = s212
-            acc[i, 24] = s220
-            acc[i, 25] = s221
-            acc[i, 26] = s222
+                if w <= 0.0:
+                    continue
+            f = pair_force_parts_at(
+                i,
+                j,
+                dx,
+                dy,
+                dz,
+                cr,
+                r2,
+                vel_pred,
+                d,
+                P,
+                tag,
+                dim,
+                le_dv,
+                inv_h,
+                f0,
+                a,
+                b,
+                sig_par,
+                sig_perp,
+                key,
+                noise_kind,
+            )
+            r = (dx, dy, dz)
+            s000 += w * f[0] * r[0]
+            s001 += w * f[0] * r[1]
+            s002 += w * f[0] * r[2]
+            s010 += w * f[1] * r[0]
+            s011 += w * f[1] * r[1]
+            s012 += w * f[1] * r[2]
+            s020 += w * f[2] * r[0]
+            s021 += w * f[2] * r[1]
+            s022 += w * f[2] * r[2]
+            s100 += w * f[3] * r[0]
+            s101 += w * f[3] * r[1]
+            s102 += w * f[3] * r[2]
+            s110 += w * f[4] * r[0]
+            s111 += w * f[4] * r[1]
+            s112 += w * f[4] * r[2]
+            s120 += w * f[5] * r[0]
+            s121 += w * f[5] * r[1]
+            s122 += w * f[5] * r[2]
+            s200 += w * f[6] * r[0]
+            s201 += w * f[6] * r[1]
+            s202 += w * f[6] * r[2]
+            s210 += w * f[7] * r[0]
+            s211 += w * f[7] * r[1]
+            s212 += w * f[7] * r[2]
+            s220 += w * f[8] * r[0]
+            s221 += w * f[8] * r[1]
+            s222 += w * f[8] * r[2]
+        acc[i, 0] = s000
+        acc[i, 1] = s001
+        acc[i, 2] = s002
+        acc[i, 3] = s010
+        acc[i, 4] = s011
+        acc[i, 5] = s012
+        acc[i, 6] = s020
+        acc[i, 7] = s021
+        acc[i, 8] = s022
+        acc[i, 9] = s100
+        acc[i, 10] = s101
+        acc[i, 11] = s102
+        acc[i, 12] = s110
+        acc[i, 13] = s111
+        acc[i, 14] = s112
+        acc[i, 15] = s120
+        acc[i, 16] = s121
+        acc[i, 17] = s122
+        acc[i, 18] = s200
+        acc[i, 19] = s201
+        acc[i, 20] = s202
+        acc[i, 21] = s210
+        acc[i, 22] = s211
+        acc[i, 23] = s212
+        acc[i, 24] = s220
+        acc[i, 25] = s221
+        acc[i, 26] = s222
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
