@@ -1,0 +1,135 @@
+"""Cost of IK stress sampling relative to an SDPD step.
+
+Usage::
+
+    NUMBA_NUM_THREADS=1 python benchmarks/bench_stress.py [--steps 400] [--edge 8]
+
+Paper fluid (rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1), 2D
+periodic box of edge ``--edge`` (default 8: 1600 particles), automatic dt,
+after a warm-up that compiles/loads the kernels. For each case the run is
+repeated and the fastest repetition kept (the machine is shared):
+
+* ``step``: seconds per bare step (no operations);
+* ``sampled_<case>_every_<k>``: seconds per step with a ``StressSampler``
+  every ``k`` = 1 and 10 steps; relative cost ``(t - t_step) / t_step``.
+
+Cases: ``core`` (one bin = the central half of each edge, the default use),
+``box`` (whole box, one bin), ``slabs20`` (20 slabs across the core).
+Targets (issue 4): every step < 30 %, every 10 steps < 5 % (one-bin core).
+Writes ``benchmarks/results/bench_stress.json`` with the machine information.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+import vrheo as vr
+from vrheo.measure.stress import StressSampler
+
+
+def make_sim(edge: float, seed: int = 1) -> vr.Simulation:
+    """A periodic 2D box of the paper fluid."""
+    box = vr.Box((edge, edge))
+    pos = vr.lattice_positions(box, 0.2)
+    n = pos.shape[0]
+    m = box.volume / n
+    st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, seed), mass=m)
+    return vr.Simulation(st, vr.SDPDFluid(2, 0.8), seed=seed)
+
+
+def time_per_step(sim: vr.Simulation, steps: int, repeats: int) -> float:
+    """Fastest of ``repeats`` runs of ``steps`` steps, seconds per step."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        best = min(best, (time.perf_counter() - t0) / steps)
+    return best
+
+
+def main() -> None:
+    """Run the benchmark, print and write the JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--edge", type=float, default=8.0)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    args = ap.parse_args()
+
+    edge = args.edge
+    sim = make_sim(edge)
+    sim.run(50)  # warm-up: compile/load, list build
+    regions = {
+        "core": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
+        "box": None,
+        "slabs20": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
+    }
+    bins = {"core": 1, "box": 1, "slabs20": (1, 20)}
+    # warm up every sampler kernel once
+    for name in regions:
+        s = StressSampler(regions[name], bins[name], period=1)
+        sim.add(s)
+        sim.run(2)
+        sim.operations.remove(s)
+
+    results: dict[str, float] = {}
+    t_step = time_per_step(sim, args.steps, args.repeats)
+    results["step"] = t_step
+    for name in regions:
+        for every in (1, 10):
+            s = StressSampler(regions[name], bins[name], period=every)
+            sim.add(s)
+            t = time_per_step(sim, args.steps, args.repeats)
+            sim.operations.remove(s)
+            results[f"sampled_{name}_every_{every}"] = t
+    t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
+    results["step_after"] = t_step2
+    t_ref = min(t_step, t_step2)
+    rel = {
+        k.replace("sampled_", ""): (v - t_ref) / t_ref
+        for k, v in results.items()
+        if k.startswith("sampled_")
+    }
+    targets = {"core_every_1": 0.30, "core_every_10": 0.05}
+    out = {
+        "benchmark": "bench_stress",
+        "n_particles": sim.state.n,
+        "dim": 2,
+        "dt": sim.dt,
+        "steps_per_repeat": args.steps,
+        "repeats": args.repeats,
+        "seconds_per_step": results,
+        "relative_cost": rel,
+        "targets": targets,
+        "met": {k: rel[k] < v for k, v in targets.items()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "cpu_count": os.cpu_count(),
+            "numba_threads": numba.get_num_threads(),
+            "numba": numba.__version__,
+            "numpy": np.__version__,
+            "python": platform.python_version(),
+        },
+    }
+    print(f"N = {sim.state.n}, dt = {sim.dt:.3g}, bare step {t_ref * 1e3:.3f} ms")
+    for k, v in rel.items():
+        tgt = targets.get(k)
+        flag = "" if tgt is None else f"  (target < {tgt:.0%}: {v < tgt})"
+        print(f"  {k:22s} +{v:7.1%}{flag}")
+    path = Path(args.out)
+    path.mkdir(parents=True, exist_ok=True)
+    (path / "bench_stress.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {path / 'bench_stress.json'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,299 @@
+"""Rheometry validation: equilibrium stress, Lees-Edwards and reverse-Poiseuille
+viscosities, the boundary-condition method (shear, planar extension).
+
+Paper fluid: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1, pb = 0,
+automatic dt (physics.md 6). The stress is the IK stress of
+``vrheo.measure.stress`` (without the random virial, an unbiased variance
+reduction: physics.md 7); error bars are standard errors from the statistical
+inefficiency of each series (pymbar). Numbers and commands: docs/validation_stress.md.
+
+CI set: ``pytest -m "validation and not slow" tests/physics/test_rheometry.py``;
+long ones: ``pytest -m slow tests/physics/test_rheometry.py -s``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import vrheo as vr
+from vrheo.flow.lees_edwards import LeesEdwardsSimulation
+from vrheo.flow.poiseuille import ReversePoiseuilleForce, reverse_poiseuille_profile
+from vrheo.measure.profiles import SlabProfile
+from vrheo.measure.rheology import (
+    planar_extensional_viscosity,
+    reverse_poiseuille_viscosity,
+    shear_viscosity,
+    trouton_ratio,
+)
+from vrheo.measure.statistics import MeanWithError, agree_within, mean_with_error
+from vrheo.measure.stress import PART_KINETIC, StressSampler
+from vrheo.measure.thermo import kinetic_temperature
+
+ETA = 3.0
+RESULTS: dict[str, object] = {}
+
+
+def paper_state(edges, seed, kT=1.0):
+    """A lattice of the paper fluid at number density 1/dx^2 (mass rho0 dx^2)."""
+    box = vr.Box(edges)
+    pos = vr.lattice_positions(box, 0.2)
+    n = pos.shape[0]
+    m = box.volume / n
+    vel = vr.maxwell_boltzmann(n, box.dim, kT, m, seed)
+    return vr.State(box, pos, vel, mass=m)
+
+
+def fluid(dim=2, **kw):
+    return vr.SDPDFluid(dim, 0.8, rho0=1.0, c=80.0, eta=ETA, kT=1.0, **kw)
+
+
+# -- equilibrium ------------------------------------------------------------------
+def equilibrium_stress(edge, steps, dt=None, period=2, seed=3):
+    """Whole-box stress series at rest and the kinetic temperature samples."""
+    sim = vr.Simulation(paper_state((edge, edge), seed), fluid(), dt=dt, seed=seed)
+    sim.run(max(300, steps // 10))
+    samp = StressSampler(period=period)
+    kts: list[float] = []
+
+    class RecordT:
+        def __init__(self):
+            self.period = period
+
+        def __call__(self, s):
+            kts.append(kinetic_temperature(s.state.vel, s.state.mass, 2))
+
+    sim.add(samp)
+    sim.add(RecordT())
+    sim.run(steps)
+    n = sim.state.n / sim.state.box.volume
+    return sim, samp, np.array(kts), n
+
+
+def check_equilibrium(samp, kts, n, kT_tol=None):
+    S = samp.total_series(include_random=False)
+    diff = mean_with_error(S[:, 0, 0] - S[:, 1, 1])
+    sxy = mean_with_error(0.5 * (S[:, 0, 1] + S[:, 1, 0]))
+    p = mean_with_error(-0.5 * (S[:, 0, 0] + S[:, 1, 1]))
+    kin = samp.series[:, PART_KINETIC]
+    kxx = mean_with_error(-kin[:, 0, 0] / n)
+    kyy = mean_with_error(-kin[:, 1, 1] / n)
+    kxy = mean_with_error(kin[:, 0, 1] / n)
+    out = {"sxx-syy": diff, "sxy": sxy, "pressure": p, "kT_xx": kxx, "kT_yy": kyy}
+    out["kT_kin"] = float(np.mean(kts))
+    # isotropic mean stress, no shear stress at rest
+    assert diff.covers(0.0, 3.0), diff
+    assert sxy.covers(0.0, 3.0), sxy
+    assert kxy.covers(0.0, 3.0), kxy
+    # kinetic part = -n kT_kin I (each component)
+    for k in (kxx, kyy):
+        assert k.covers(out["kT_kin"], 3.0), (k, out["kT_kin"])
+    if kT_tol is not None:
+        for k in (kxx, kyy):
+            assert abs(k.mean - 1.0) < kT_tol, k
+    return out
+
+
+@pytest.mark.validation
+def test_zero_flow_equilibrium_stress_is_isotropic():
+    sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=6000)
+    out = check_equilibrium(samp, kts, n)
+    RESULTS["equilibrium_auto_dt"] = out
+    print("\nequilibrium (dt auto =", sim.dt, "):", {k: str(v) for k, v in out.items()})
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_zero_flow_equilibrium_kinetic_part_is_minus_n_kT_small_dt():
+    # at the paper's dt = 1e-4 the kinetic temperature is within 2 % of kT;
+    # at the automatic dt (8e-4) the integrator runs ~7 % cold (physics.md 6)
+    sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=30000, dt=1e-4, period=10)
+    out = check_equilibrium(samp, kts, n, kT_tol=0.02)
+    RESULTS["equilibrium_dt_1e-4"] = out
+    print("\nequilibrium (dt = 1e-4):", {k: str(v) for k, v in out.items()})
+
+
+# -- Lees-Edwards -----------------------------------------------------------------
+def lees_edwards_viscosity(gamma_dot, edge, steps, period=2, seed=1):
+    """eta_s from Lees-Edwards shear (whole box, streaming field subtracted)."""
+    sim = LeesEdwardsSimulation(
+        paper_state((edge, edge), seed), fluid(), gamma_dot, seed=seed
+    )
+    sim.run(1000)
+    samp = StressSampler(period=period, streaming=sim.streaming_velocity)
+    sim.add(samp)
+    sim.run(steps)
+    S = samp.total_series(include_random=False)
+    eta = shear_viscosity(S, gamma_dot, equilibrate=True)
+    parts = samp.mean[0, :, 0, 1] / gamma_dot
+    return eta, parts, samp
+
+
+def poiseuille_viscosity(g, edge, steps, period=5, seed=2):
+    """eta from a reverse-Poiseuille profile fit (20 slabs along y)."""
+    st = paper_state((edge, edge), seed)
+    st.vel[:, 0] += reverse_poiseuille_profile(st.pos[:, 1], edge, g, 1.0, ETA)
+    st.vel[:, 0] -= st.vel[:, 0].mean()
+    v_max = g * edge**2 / (32 * ETA)
+    sim = vr.Simulation(st, fluid(), seed=seed, v_flow=v_max)
+    sim.add(ReversePoiseuilleForce(g))
+    sim.run(1000)
+    prof = SlabProfile(axis=1, n_bins=20, period=period, stress=False)
+    sim.add(prof)
+    sim.run(steps)
+    rho = st.mass.sum() / st.box.volume
+    eta, _ = reverse_poiseuille_viscosity(
+        prof.edges, prof.velocity_series[:, :, 0], edge, g, rho, equilibrate=True
+    )
+    return eta, prof
+
+
+@pytest.fixture(scope="module")
+def le_ci():
+    return lees_edwards_viscosity(gamma_dot=2.0, edge=4.0, steps=8000)
+
+
+@pytest.fixture(scope="module")
+def rp_ci():
+    return poiseuille_viscosity(g=20.0, edge=4.0, steps=8000)
+
+
+@pytest.mark.validation
+def test_lees_edwards_shear_viscosity(le_ci):
+    eta, parts, samp = le_ci
+    r = eta.scaled(1 / ETA)
+    RESULTS["le_gamma2"] = r
+    print(f"\nLees-Edwards gamma_dot=2: eta_s/eta = {r}; parts/eta = {parts / ETA}")
+    # statistics good enough to judge, and within 10 % of the input eta: the
+    # SDPD fluid's eta_s differs from the input by kinetic and structural
+    # (conservative-virial) parts, reported, not tuned (physics.md 3, 7)
+    assert r.sem < 0.04
+    assert abs(r.mean - 1.0) < 0.10
+    # the dissipative virial carries the input viscosity (within the disorder)
+    assert abs(parts[2] / ETA - 1.0) < 0.10
+    # the kinetic streaming field is subtracted: no spurious first normal stress
+    n1 = samp.mean[0].sum(axis=0)
+    assert abs(n1[0, 0] - n1[1, 1]) < 0.5 * ETA * 2.0
+
+
+@pytest.mark.validation
+def test_reverse_poiseuille_viscosity(rp_ci):
+    eta, prof = rp_ci
+    r = eta.scaled(1 / ETA)
+    RESULTS["rp_g20"] = r
+    print(f"\nreverse Poiseuille g=20: eta/eta_in = {r}")
+    assert r.sem < 0.05
+    assert abs(r.mean - 1.0) < 0.10
+    # the profile is antisymmetric about the half planes (no drift left)
+    v = prof.velocity[:, 0]
+    assert abs(v.mean()) < 0.2
+
+
+@pytest.mark.validation
+def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
+    a, b = le_ci[0], rp_ci[0]
+    print(f"\nLE {a} vs RP {b}")
+    assert agree_within(a, b, 2.0), (a, b)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_reference_methods_long():
+    """gamma_dot = 1 LE and g = 10 RP, 40000 steps each; must agree."""
+    le, parts, _ = lees_edwards_viscosity(1.0, 4.0, 40000, period=2)
+    rp, _ = poiseuille_viscosity(10.0, 4.0, 40000)
+    RESULTS["le_gamma1_long"] = le.scaled(1 / ETA)
+    RESULTS["rp_g10_long"] = rp.scaled(1 / ETA)
+    print(f"\nLE gamma_dot=1: eta_s/eta = {le.scaled(1 / ETA)}, parts {parts / ETA}")
+    print(f"RP g=10: eta/eta_in = {rp.scaled(1 / ETA)}")
+    assert agree_within(le, rp, 2.0)
+    assert le.rel_sem < 0.03 and rp.rel_sem < 0.03
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_flow_curve_is_flat():
+    """eta_s(gamma_dot) of the Newtonian fluid at 4 rates, Lees-Edwards."""
+    etas = []
+    for gd, steps in ((0.5, 40000), (1.0, 30000), (2.0, 20000), (4.0, 12000)):
+        eta, _, _ = lees_edwards_viscosity(gd, 4.0, steps)
+        etas.append(eta)
+        print(f"\ngamma_dot = {gd}: eta_s/eta = {eta.scaled(1 / ETA)}")
+    RESULTS["flow_curve"] = etas
+    mean = np.average([e.mean for e in etas], weights=[1 / e.sem**2 for e in etas])
+    chi2 = sum(((e.mean - mean) / e.sem) ** 2 for e in etas)
+    # 3 degrees of freedom: chi2 < 11.3 at the 1 % level
+    assert chi2 < 11.3, (chi2, [str(e) for e in etas])
+
+
+# -- boundary-condition method (vrheo.flow, issue 3) --------------------------------
+def boundary_method_run(flow, rate, steps, l=4.8, l_bc=1.6, l_0=1.6, seed=1):
+    """Core stress series and measured core gradient of a boundary-condition flow."""
+    from vrheo.flow.domain import FlowDomain
+    from vrheo.flow.fields import planar_extension, simple_shear
+    from vrheo.flow.imposition import VelocityImposition
+    from vrheo.flow.metrics import FlowFieldSampler
+
+    dom = FlowDomain(l, l_bc, l_0, 0.2, 2)
+    make = simple_shear if flow == "shear" else planar_extension
+    field = make(rate, 2, x_c=dom.center[:2])
+    fl = fluid()
+    st = dom.build(fl, seed, field=field, flow_init="inner")
+    U = float(np.abs(field.evaluate(st.pos)).max())
+    sim = vr.Simulation(st, fl, seed=seed, v_flow=U)
+    start = 2000
+    samp = StressSampler(
+        (dom.core_lo[:2], dom.core_hi[:2]),
+        period=10,
+        streaming=field.evaluate,
+        start=start,
+    )
+    ffs = FlowFieldSampler(dom, field, period=10, start_step=start)
+    sim.add(samp)  # sample before the imposition resets Omega_bc
+    sim.add(ffs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim.add(VelocityImposition(field, dom, period=10))
+    sim.run(steps)
+    fit = ffs.fit_gradient()
+    return samp.total_series(include_random=False), fit
+
+
+@pytest.fixture(scope="module")
+def bc_shear():
+    return boundary_method_run("shear", 1.0, 14000)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_boundary_method_simple_shear(bc_shear):
+    S, fit = bc_shear
+    eta_imp = shear_viscosity(S, 1.0).scaled(1 / ETA)
+    g_meas = MeanWithError(fit["L"][0, 1], fit["stderr"][0, 1])
+    eta_meas = shear_viscosity(S, g_meas).scaled(1 / ETA)
+    RESULTS["bc_shear_imposed"] = eta_imp
+    RESULTS["bc_shear_measured"] = eta_meas
+    print(f"\nBC shear: eta_s/eta imposed rate {eta_imp}, measured rate {eta_meas}")
+    print(f"measured core gradient L = {fit['L'].tolist()} +- {fit['stderr']}")
+    assert abs(eta_meas.mean - 1.0) < 0.05
+    assert eta_meas.covers(1.0, 2.0)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_boundary_method_planar_extension_trouton(bc_shear):
+    S_sh, fit_sh = bc_shear
+    g_meas = MeanWithError(fit_sh["L"][0, 1], fit_sh["stderr"][0, 1])
+    eta_s = shear_viscosity(S_sh, g_meas)
+    S, fit = boundary_method_run("extension", 1.0, 10000, l_0=3.0, seed=3)
+    e_meas = MeanWithError(fit["L"][0, 0], fit["stderr"][0, 0])
+    eta_E = planar_extensional_viscosity(S, e_meas)
+    eta_P = planar_extensional_viscosity(S, 1.0, method="principal")
+    tr = trouton_ratio(eta_E, eta_s)
+    RESULTS["bc_trouton"] = tr
+    print(f"\nBC planar extension: eta_E = {eta_E}, principal (imposed) {eta_P}")
+    print(f"measured L = {fit['L'].tolist()}; Trouton vs measured eta_s = {tr}")
+    assert abs(tr.mean - 4.0) < 0.2
+    assert tr.covers(4.0, 2.0)
