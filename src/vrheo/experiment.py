@@ -327,6 +327,7 @@ class Recorder:
                 "velocity": self.prof_mom / mass[:, None],
                 "kT": self.prof_ke / (self.dim * cnt),
                 "stress": self.prof_stress / ns,
+                "stress_total": self._total(self.prof_stress / ns),
                 "map/centres": self.map_centres(),
                 "map/shape": self.map_shape,
                 "map/count": self.map_count,
@@ -339,6 +340,13 @@ class Recorder:
             out["target_velocity"] = self.streaming(pts)
             out["map/target_velocity"] = self.streaming(out["map/centres"])
         return out
+
+    def _total(self, parts: np.ndarray) -> np.ndarray:
+        """Sum over the parts (axis 1), less the random virial unless asked."""
+        tot = parts.sum(axis=1)
+        if not self.random_stress:
+            tot = tot - parts[:, PART_RANDOM]
+        return tot
 
     _ARRAYS = (
         "prof_count",
@@ -894,6 +902,14 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         write_time_series(run_dir / SERIES_NAME, exp.recorder.series())
     if cfg.output.profiles and exp.recorder.prof_samples > 0:
         prof = exp.recorder.profiles()
+        flow = cfg.flow
+        if flow.preset == "planar_extension" and flow.field_file is None:
+            from .measure.profiles import trouton_profile
+
+            # against the input eta: Newtonian 4 (paper Fig. 7b)
+            prof["trouton_input"] = trouton_profile(
+                prof["stress_total"], flow.epsilon_dot, cfg.fluid.eta
+            )
         attrs = {
             "axis": cfg.measurement.profile_axis,
             "n_samples": exp.recorder.prof_samples,

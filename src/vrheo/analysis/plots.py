@@ -103,13 +103,70 @@ def profiles_png(
     ax.set_xlabel(axis)
     ax.set_ylabel("velocity")
     ax = axes[3]
-    if "stress" in profiles:
-        s = np.asarray(profiles["stress"]).sum(axis=1)  # total over parts
+    if "stress_total" in profiles or "stress" in profiles:
+        s = (
+            np.asarray(profiles["stress_total"])
+            if "stress_total" in profiles
+            else np.asarray(profiles["stress"]).sum(axis=1)
+        )
         ax.plot(x, s[:, 0, 1], "o-", ms=3, label="sigma_xy")
         ax.plot(x, s[:, 0, 0] - s[:, 1, 1], "s-", ms=3, label="sigma_xx - sigma_yy")
         _legend(ax)
     ax.set_xlabel(axis)
     ax.set_ylabel("stress")
+    return _png(fig)
+
+
+def trouton_profile_png(
+    x: np.ndarray, trouton: np.ndarray, axis: str = "x", reference: float = 4.0
+) -> bytes:
+    """Trouton ratio per slab against position (the paper's Fig. 7b)."""
+    fig, axes = _figure(1, 1, size=3.4)
+    ax = axes[0]
+    ax.plot(x, trouton, "o-", ms=4, label="(sigma_xx - sigma_yy)/(eps_dot eta)")
+    ax.axhline(reference, color="0.5", ls="--", lw=1, label=f"Newtonian {reference:g}")
+    ax.set_xlabel(axis)
+    ax.set_ylabel("Trouton ratio")
+    _legend(ax)
+    return _png(fig)
+
+
+def velocity_map_png(
+    centres: np.ndarray,
+    shape: Sequence[int],
+    velocity: np.ndarray,
+    target: np.ndarray | None = None,
+) -> bytes:
+    """Streamlines of the measured core velocity against the imposed field
+    (the paper's Figs. 8-9); colour: the local error |v - v_bar| (2D maps;
+    for 3D the central z slice)."""
+    shape = [int(n) for n in shape]
+    nx, ny = shape[0], shape[1]
+    c = np.asarray(centres).reshape(*shape, 3)
+    v = np.nan_to_num(np.asarray(velocity)).reshape(*shape, 3)
+    t = None if target is None else np.asarray(target).reshape(*shape, 3)
+    if len(shape) == 3:
+        k = shape[2] // 2
+        c, v = c[:, :, k], v[:, :, k]
+        t = None if t is None else t[:, :, k]
+    X, Y = c[:, 0, 0], c[0, :, 1]
+    fig, axes = _figure(2, 2, size=3.4)
+    for ax, field, title in ((axes[0], v, "measured"), (axes[1], t, "imposed")):
+        if field is None:
+            ax.set_visible(False)
+            continue
+        U, V = field[:, :, 0].T, field[:, :, 1].T
+        speed = np.hypot(U, V)
+        if nx >= 2 and ny >= 2 and np.any(speed > 0):
+            ax.streamplot(X, Y, U, V, color="k", density=0.8, linewidth=0.7)
+        if title == "measured" and t is not None:
+            err = np.hypot(v[:, :, 0] - t[:, :, 0], v[:, :, 1] - t[:, :, 1]).T
+            m = ax.pcolormesh(X, Y, err, shading="nearest", cmap="viridis")
+            fig.colorbar(m, ax=ax, label="|v - v_bar|")
+        ax.set_title(title)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_aspect("equal")
     return _png(fig)
 
 

@@ -168,12 +168,23 @@ def build_report(run_dir: str | Path) -> str:
         parts.append(f"<h2>Profiles across {html.escape(str(attrs.get('axis')))}</h2>")
         parts.append(f"<p>{attrs.get('n_samples')} samples.</p>")
         target = prof.get("target_velocity")
-        parts.append(
-            _img(
-                plots.profiles_png(prof, str(attrs.get("axis", "y")), dim, target),
-                "profiles",
+        axis = str(attrs.get("axis", "y"))
+        parts.append(_img(plots.profiles_png(prof, axis, dim, target), "profiles"))
+        if "trouton_input" in prof:
+            parts.append("<h2>Trouton ratio profile</h2>")
+            png = plots.trouton_profile_png(
+                prof["bin_centres"], prof["trouton_input"], axis
             )
-        )
+            parts.append(_img(png, "Trouton ratio profile"))
+        if "map/velocity" in prof and int(np.prod(prof["map/shape"][:2])) >= 4:
+            parts.append("<h2>Velocity field of the measured region</h2>")
+            png = plots.velocity_map_png(
+                prof["map/centres"],
+                prof["map/shape"],
+                prof["map/velocity"],
+                prof.get("map/target_velocity"),
+            )
+            parts.append(_img(png, "velocity map"))
     if (run_dir / SWEEP_RESULTS_NAME).exists():
         parts.append(_sweep_section(read_json(run_dir / SWEEP_RESULTS_NAME)))
     if cfg:
