@@ -209,3 +209,29 @@ def test_sweep_on_local_dask_cluster_and_no_rerun(tmp_path):
     assert again.returncode == 0
     assert (member / "results.json").stat().st_mtime_ns == stamp
     assert (out / "report.html").exists()
+
+
+def test_calibrate_prints_decay_and_bc_check(tmp_path):
+    f = write(
+        tmp_path,
+        "[geometry]\ndim = 2\nl = 3.2\nl_bc = 1.6\nl_0 = 0.8\ndx = 0.2\n"
+        '[flow]\npreset = "simple_shear"\ngamma_dot = 1.0\n[run]\nsteps = 100\n',
+    )
+    js = tmp_path / "cal.json"
+    r = vrheo(
+        "calibrate",
+        str(f),
+        "--decay-steps",
+        "40",
+        "--bc-steps",
+        "100",
+        "--json",
+        str(js),
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "velocity decay" in r.stdout and "Omega_bc check" in r.stdout
+    res = json.loads(js.read_text())
+    ratio = res["decay"]["ratio"]
+    assert ratio[0] == 1.0 and 0.8 < ratio[-1] < 1.0  # viscous decay
+    assert res["bc"]["ratio"] > 0.5

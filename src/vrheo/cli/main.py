@@ -15,6 +15,7 @@ Usage::
     vrheo run examples/simple_shear.toml [--out DIR] [--steps N]
     vrheo resume RUN_DIR
     vrheo report RUN_DIR
+    vrheo calibrate examples/simple_shear.toml [--decay-steps N] [--bc-steps N]
     vrheo sweep examples/flow_curve.toml [--out DIR] [--workers N]
                 [--scheduler ADDRESS]
 """
@@ -362,6 +363,49 @@ def cmd_sweep(args) -> int:
     return EXIT_FAILED if failed else EXIT_OK
 
 
+def cmd_calibrate(args) -> int:
+    """Velocity-decay (N_u) and Omega_bc imposition (l_bc) checks."""
+    from ..errors import ConfigError, SimulationUnstable
+    from ..experiment import calibrate
+
+    cfg = _load(args.file)
+    if cfg is None:
+        return EXIT_BAD_INPUT
+    try:
+        res = calibrate(cfg, args.decay_steps, args.bc_steps)
+    except ConfigError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    except SimulationUnstable as exc:
+        _err(f"the simulation became unstable: {exc}")
+        return EXIT_FAILED
+    d = res["decay"]
+    print(f"velocity decay (reverse Poiseuille, |v|_0 = {d['v_max']:.3g}):")
+    steps, ratio = d["steps"], d["ratio"]
+    stride = max(1, len(steps) // 10)
+    for s_, r_ in list(zip(steps, ratio, strict=True))[::stride]:
+        print(f"  step {s_:>6}   <|v|>/|v|_0 = {r_:.4f}")
+    print(f"  relaxation time = {d['relaxation_time']:.4g}")
+    print(
+        f"  N_u <= {d['N_u']} steps keeps the imposed velocity within 5 %"
+        f" (configured N_u = {cfg.flow.N_u})"
+    )
+    bc = res["bc"]
+    if bc is not None:
+        verdict = "passes" if bc["passed"] >= 1 else "FAILS"
+        print(
+            f"Omega_bc check (l_bc = {bc['l_bc']:g}): <v.v_bar>/|v_bar|^2 = "
+            f"{bc['ratio']:.4f} (min per bin {bc['min_bin_ratio']:.3f}, "
+            f"{100 * bc['fraction_ok']:.0f}% of bins >= 0.95): {verdict} the "
+            "criterion <|v|> > 0.95 |v_bar|"
+        )
+    if args.json:
+        from ..io.outputs import write_json
+
+        write_json(args.json, res)
+    return EXIT_OK
+
+
 # -- entry point ------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser."""
@@ -415,6 +459,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps", type=int, default=None, help="override run.steps of every member"
     )
     w.set_defaults(fn=cmd_sweep)
+    k = sub.add_parser("calibrate", help="velocity-decay and l_bc checks")
+    k.add_argument("file")
+    k.add_argument("--decay-steps", type=int, default=200)
+    k.add_argument("--bc-steps", type=int, default=1000)
+    k.add_argument("--json", default=None, help="also write the numbers here")
+    k.set_defaults(fn=cmd_calibrate)
     return p
 
 
