@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -235,3 +237,48 @@ def test_calibrate_prints_decay_and_bc_check(tmp_path):
     ratio = res["decay"]["ratio"]
     assert ratio[0] == 1.0 and 0.8 < ratio[-1] < 1.0  # viscous decay
     assert res["bc"]["ratio"] > 0.5
+
+
+CHROMIUM = next(
+    (c for c in ("chromium", "chromium-browser", "google-chrome") if shutil.which(c)),
+    None,
+)
+PROBE = (
+    "<script>window.addEventListener('load', () => {"
+    "const imgs = [...document.images];"
+    "const bad = imgs.filter(i => !i.complete || i.naturalWidth === 0).length;"
+    "document.title = 'IMAGES ' + imgs.length + ' BROKEN ' + bad;});</script>"
+)
+
+
+def _chromium_image_count(html_path: Path) -> tuple[int, int]:
+    r = subprocess.run(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+         "--virtual-time-budget=5000", "--dump-dom", html_path.as_uri()],
+        capture_output=True, text=True, timeout=90,
+    )  # fmt: skip
+    m = re.search(r"<title>IMAGES (\d+) BROKEN (\d+)</title>", r.stdout)
+    assert m, r.stdout[-2000:] + r.stderr[-2000:]
+    return int(m.group(1)), int(m.group(2))
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None,
+    reason="headless Chromium is not installed (Debian packages chromium and "
+    "chromium-driver); the report's images are not checked in a browser",
+)
+def test_report_renders_in_headless_chromium(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=120, ckpt=0, traj=0))
+    out = tmp_path / "run"
+    r = vrheo("run", str(f), "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    html = (out / "report.html").read_text()
+    probe = tmp_path / "probe.html"
+    probe.write_text(html.replace("</body>", PROBE + "</body>"))
+    n, broken = _chromium_image_count(probe)
+    assert n >= 3 and broken == 0
+    # the probe itself detects a broken image
+    probe.write_text(
+        html.replace("</body>", PROBE + '<img src="data:image/png;base64,AAAA"></body>')
+    )
+    assert _chromium_image_count(probe) == (n + 1, 1)
