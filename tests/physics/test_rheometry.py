@@ -36,10 +36,14 @@ ETA = 3.0
 RESULTS: dict[str, object] = {}
 
 
-def paper_state(edges, seed, kT=1.0):
+def paper_state(edges, seed, kT=1.0, jitter=0.0):
     """A lattice of the paper fluid at number density 1/dx^2 (mass rho0 dx^2)."""
     box = vr.Box(edges)
     pos = vr.lattice_positions(box, 0.2)
+    if jitter:
+        from vrheo.geometry.lattice import jitter as shake
+
+        pos = shake(pos, box, jitter, seed + 100)
     n = pos.shape[0]
     m = box.volume / n
     vel = vr.maxwell_boltzmann(n, box.dim, kT, m, seed)
@@ -53,8 +57,9 @@ def fluid(dim=2, **kw):
 # -- equilibrium ------------------------------------------------------------------
 def equilibrium_stress(edge, steps, dt=None, period=2, seed=3):
     """Whole-box stress series at rest and the kinetic temperature samples."""
-    sim = vr.Simulation(paper_state((edge, edge), seed), fluid(), dt=dt, seed=seed)
-    sim.run(max(300, steps // 10))
+    st = paper_state((edge, edge), seed, jitter=0.05)
+    sim = vr.Simulation(st, fluid(), dt=dt, seed=seed)
+    sim.run(max(1000, steps // 10))
     samp = StressSampler(period=period)
     kts: list[float] = []
 
