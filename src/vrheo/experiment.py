@@ -897,6 +897,12 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         "performance": res.get("performance", {}),
         "derived": exp.derived.as_dict(),
     }
+    if cfg.units is not None:
+        from .io.outputs import UnitConverter
+
+        conv = UnitConverter(cfg.units.model_dump(), cfg.geometry.dim)
+        conv.convert_results(payload["results"])
+        payload["units"] = cfg.units.model_dump()
     write_json(run_dir / RESULTS_NAME, payload)
     if cfg.output.time_series:
         write_time_series(run_dir / SERIES_NAME, exp.recorder.series())

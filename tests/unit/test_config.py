@@ -217,3 +217,27 @@ def test_sweep_grid_and_replicas(tmp_path):
     with pytest.raises(ConfigProblems) as exc:
         load_sweep(tmp_path / "b.toml")
     assert str(exc.value.problems[0]).startswith("fluid.eta = -1.0")
+
+
+def test_units_table_checked_and_converted():
+    from vrheo.io.outputs import UnitConverter
+
+    units = {"length": "1 um", "mass": "1e-15 kg", "energy": "4.11e-21 J"}
+    cfg = validate_experiment({**base(), "units": units})
+    assert cfg.units.length == "1 um"
+    (line,) = problems({**base(), "units": {**units, "energy": "3 m"}})
+    assert line.startswith('units.energy = "3 m"')
+    (line,) = problems({**base(), "units": {**units, "time": "1 s"}})
+    assert line.startswith("units.energy") and "exactly one" in line
+    conv = UnitConverter(units, dim=3)
+    # time unit = L sqrt(M/E): 1e-6 m * sqrt(1e-15/4.11e-21) s
+    t0 = 1e-6 * (1e-15 / 4.11e-21) ** 0.5
+    eta = conv.convert(3.0, 0.1, "mass/(length time)")
+    assert eta["unit"] == "Pa*s"
+    assert eta["value"] == pytest.approx(3.0 * 1e-15 / (1e-6 * t0))
+    rate = conv.convert(2.0, 0.0, "1/time")
+    assert rate["unit"] == "1/s" and rate["value"] == pytest.approx(2.0 / t0)
+    stress2d = UnitConverter(units, dim=2).convert(1.0, 0.0, "force/length")
+    assert stress2d["unit"] == "N/m"
+    assert stress2d["value"] == pytest.approx(4.11e-21 / 1e-12)
+    assert conv.convert(1.0, 0.0, "1") == {"value": 1.0, "error": 0.0, "unit": ""}

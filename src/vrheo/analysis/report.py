@@ -43,13 +43,21 @@ code{background:#f4f4f4;padding:1px 3px}
 
 
 def format_value(value: float | None, error: float | None) -> str:
-    """``value ± error`` with the error to 2 significant digits."""
+    """``value ± error`` with the error to 2 significant digits.
+
+    Very small or large values share one power of ten: ``(3.91 ± 0.07)e-21``.
+    """
     if value is None or not math.isfinite(value):
         return "n/a"
     if error is None or not math.isfinite(error) or error <= 0:
         return f"{value:.6g}"
-    digits = max(0, 1 - math.floor(math.log10(error)))
-    return f"{value:.{digits}f} ± {error:.2g}"
+    expo = math.floor(math.log10(abs(value))) if value != 0 else 0
+    if -3 <= expo < 6:
+        digits = max(0, 1 - math.floor(math.log10(error)))
+        return f"{value:.{digits}f} ± {error:.2g}"
+    m, e = value / 10.0**expo, error / 10.0**expo
+    digits = max(0, 1 - math.floor(math.log10(e))) if e > 0 else 3
+    return f"({m:.{digits}f} ± {e:.{digits}f})e{expo:+03d}"
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
@@ -74,6 +82,13 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
 def _img(png: bytes, alt: str) -> str:
     b64 = base64.b64encode(png).decode("ascii")
     return f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}"></p>'
+
+
+def _physical(v: dict[str, Any]) -> str:
+    p = v.get("physical")
+    if not p or not p.get("unit"):
+        return ""
+    return f"{format_value(p['value'], p['error'])} {p['unit']}"
 
 
 def build_report(run_dir: str | Path) -> str:
@@ -116,17 +131,14 @@ def build_report(run_dir: str | Path) -> str:
                 k,
                 format_value(v.get("value"), v.get("error")),
                 v.get("unit", ""),
+                _physical(v),
                 v.get("n_samples", ""),
                 v.get("description", ""),
             ]
             for k, v in results.items()
         ]
-        parts.append(
-            _table(
-                rows,
-                ["quantity", "value ± standard error", "unit", "samples", "meaning"],
-            )
-        )
+        header = ["quantity", "value ± standard error", "unit", "physical units"]
+        parts.append(_table(rows, [*header, "samples", "meaning"]))
         if not res.get("finished", True):
             parts.append("<p><b>The run is not finished</b> (results so far).</p>")
     if res.get("performance"):

@@ -170,7 +170,14 @@ def _print_results(payload: dict, run_dir: Path | None = None) -> None:
         print(f"run folder: {run_dir}")
     for k, v in res.items():
         star = "  <- main" if k == main else ""
-        print(f"  {k:<14} = {_fmt(v['value'], v['error'])} {v.get('unit', '')}{star}")
+        phys = ""
+        if "physical" in v and v["physical"]["unit"]:
+            p = v["physical"]
+            phys = f"  [{_fmt(p['value'], p['error'])} {p['unit']}]"
+        print(
+            f"  {k:<14} = {_fmt(v['value'], v['error'])} {v.get('unit', '')}"
+            f"{phys}{star}"
+        )
     perf = payload.get("performance", {})
     if perf:
         print(

@@ -227,6 +227,27 @@ class OutputConfig(BaseModel):
     )
 
 
+class UnitsConfig(BaseModel):
+    """Physical scales of the reduced units (converted with pint).
+
+    Every reported quantity is also given in SI-derived units: the reduced
+    length, mass and energy (or time) units fix
+    ``time = length sqrt(mass/energy)``, stress = energy/length^D,
+    viscosity = mass length^(2-D)/time, etc.
+    """
+
+    model_config = _STRICT
+
+    length: str = Field(description="the reduced length unit, e.g. '1 um'")
+    mass: str = Field(description="the reduced mass unit, e.g. '1e-15 kg'")
+    energy: str | None = Field(
+        None, description="the reduced energy unit, e.g. '4.11e-21 J' (kT at 298 K)"
+    )
+    time: str | None = Field(
+        None, description="the reduced time unit (instead of energy), e.g. '1 ms'"
+    )
+
+
 class ExperimentConfig(BaseModel):
     """A whole experiment file."""
 
@@ -242,6 +263,9 @@ class ExperimentConfig(BaseModel):
         default_factory=MeasurementConfig, description="[measurement]"
     )
     output: OutputConfig = Field(default_factory=OutputConfig, description="[output]")
+    units: UnitsConfig | None = Field(
+        None, description="[units]: physical scales; omit for reduced units only"
+    )
 
     # -- derived geometry (no engine objects) ----------------------------------
     @property
@@ -629,6 +653,8 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                 out.extend(exc.problems)
     if cfg.measurement.profile_axis == "z" and D == 2:
         out.append(Problem("measurement.profile_axis", "z", "x or y in 2D"))
+    if cfg.units is not None:
+        out.extend(check_units(cfg.units))
     # the run
     if (run.steps is None) == (run.time is None):
         out.append(
@@ -659,6 +685,44 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                     f"fewer steps than the run ({n})",
                 )
             )
+    return out
+
+
+_UNIT_DIMENSIONS = {
+    "length": "[length]",
+    "mass": "[mass]",
+    "energy": "[mass] * [length] ** 2 / [time] ** 2",
+    "time": "[time]",
+}
+
+
+def check_units(units: UnitsConfig) -> list[Problem]:
+    """Each scale parses (pint) and has its dimension; one of energy/time."""
+    import pint
+
+    ureg = pint.UnitRegistry()
+    out: list[Problem] = []
+    for key, dims in _UNIT_DIMENSIONS.items():
+        text = getattr(units, key)
+        if text is None:
+            continue
+        try:
+            q = ureg.Quantity(text)
+        except Exception:
+            out.append(
+                Problem(f"units.{key}", text, "a quantity pint can read, e.g. '1 um'")
+            )
+            continue
+        if not q.check(dims) or not q.magnitude > 0:
+            out.append(Problem(f"units.{key}", text, f"a positive {key} ({dims})"))
+    if (units.energy is None) == (units.time is None):
+        out.append(
+            Problem(
+                "units.energy",
+                units.energy,
+                "exactly one of units.energy and units.time",
+            )
+        )
     return out
 
 

@@ -225,3 +225,84 @@ class TrajectoryWriter:
         mode = "r+" if self.path.exists() else "w"
         with gsd.hoomd.open(str(self.path), mode) as f:
             f.append(fr)
+
+
+class UnitConverter:
+    """Reduced -> physical units for reported quantities (pint).
+
+    Args:
+        units: the ``[units]`` table: ``length``, ``mass`` and ``energy`` or
+            ``time`` (strings pint reads, e.g. ``"1 um"``).
+        dim: 2 or 3 (``length^D`` in densities and stresses).
+
+    A reported unit string is an expression of ``energy``, ``mass``,
+    ``length``, ``time``, ``force`` (= energy/length) and ``length^D``, e.g.
+    ``"force/length"`` or ``"mass/(length time)"``; ``"1"`` is dimensionless.
+    """
+
+    #: preferred physical units, first match of dimensionality wins
+    PREFERRED = (
+        "Pa*s",
+        "Pa*s*m",
+        "Pa",
+        "N/m",
+        "1/s",
+        "kg/m**3",
+        "kg/m**2",
+        "J",
+        "m/s",
+        "m",
+        "s",
+        "kg",
+    )
+
+    def __init__(self, units: dict[str, str], dim: int) -> None:
+        import pint
+
+        self.ureg = pint.UnitRegistry()
+        u = self.ureg
+        self.dim = dim
+        L = u.Quantity(units["length"])
+        M = u.Quantity(units["mass"])
+        if units.get("energy") is not None:
+            E = u.Quantity(units["energy"])
+            T = (L * (M / E) ** 0.5).to_base_units()
+        else:
+            T = u.Quantity(units["time"])
+            E = (M * L**2 / T**2).to_base_units()
+        self.scales = {"length": L, "mass": M, "time": T, "energy": E, "force": E / L}
+
+    def scale(self, unit: str):
+        """The pint Quantity of one reduced ``unit``."""
+        expr = unit.replace("length^D", f"length**{self.dim}").replace("^", "**")
+        expr = expr.replace("(length time)", "(length*time)")
+        if expr.strip() in ("1", ""):
+            return self.ureg.Quantity(1.0)
+        return eval(expr, {"__builtins__": {}}, dict(self.scales))
+
+    def convert(self, value: float, error: float, unit: str) -> dict[str, Any] | None:
+        """``{"value", "error", "unit"}`` in physical units, or None if unknown."""
+        try:
+            q = self.scale(unit)
+        except Exception:
+            return None
+        if not hasattr(q, "to_base_units"):
+            return None
+        q = q.to_base_units()
+        if q.dimensionless:
+            return {"value": value, "error": error, "unit": ""}
+        for target in self.PREFERRED:
+            t = self.ureg.Unit(target)
+            if q.dimensionality == t.dimensionality:
+                f = q.to(t).magnitude
+                return {"value": value * f, "error": error * f, "unit": target}
+        f = q.magnitude
+        return {"value": value * f, "error": error * f, "unit": f"{q.units:~}"}
+
+    def convert_results(self, results: dict[str, Any]) -> None:
+        """Add a ``physical`` entry to every result (in place)."""
+        for v in results.values():
+            if isinstance(v, dict) and "unit" in v and "value" in v:
+                phys = self.convert(v["value"], v.get("error", float("nan")), v["unit"])
+                if phys is not None:
+                    v["physical"] = phys
