@@ -49,20 +49,46 @@ def test_atomic_write_leaves_no_temp_and_keeps_newest(tmp_path):
     assert int(arrays["checkpoint_step"]) == 30
 
 
-def test_state_dict_restart_is_bitwise(tmp_path):
-    ref = Experiment(small_cfg())
+FLOWS = {
+    "equilibrium": {},
+    "lees_edwards": {
+        "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "method": "lees_edwards"}
+    },
+    "boundary_extension": {
+        "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        "flow": {"preset": "planar_extension", "epsilon_dot": 1.0, "N_u": 7},
+    },
+}
+
+
+def flow_cfg(name):
+    d = {
+        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+        "run": {"steps": 120, "seed": 5},
+        "measurement": {"equilibration": 20, "sample_every": 10, "bins": 4},
+    }
+    d.update(FLOWS[name])
+    return validate_experiment(d)
+
+
+@pytest.mark.parametrize("flow", sorted(FLOWS))
+def test_state_dict_restart_is_bitwise(tmp_path, flow):
+    ref = Experiment(flow_cfg(flow))
     ref.run_to(120)
-    a = Experiment(small_cfg())
-    a.run_to(70)
+    a = Experiment(flow_cfg(flow))
+    a.run_to(73)
     path = save_checkpoint(tmp_path, a.step, a.state_dict(), "cfg")
-    b = Experiment(small_cfg())
+    b = Experiment(flow_cfg(flow))
     b.load_state_dict(load_checkpoint(path)[0])
     b.run_to(120)
     ra, rb = ref.state_dict(), b.state_dict()
     assert ra.keys() == rb.keys()
     for k in ra:
         np.testing.assert_array_equal(ra[k], rb[k], err_msg=k)
-    assert ref.results(False) == b.results(False)
+    # NaN-tolerant comparison (errors of fitted gradients are NaN)
+    assert json.dumps(ref.results(False), sort_keys=True) == json.dumps(
+        b.results(False), sort_keys=True
+    )
 
 
 def _vrheo(args, cwd, **kw):
