@@ -2,16 +2,20 @@
 
 Usage::
 
-    NUMBA_NUM_THREADS=1 python benchmarks/bench_stress.py [--steps 400] [--edge 8]
+    NUMBA_NUM_THREADS=1 python benchmarks/bench_stress.py [--steps 50] [--edge 8]
 
 Paper fluid (rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1), 2D
 periodic box of edge ``--edge`` (default 8: 1600 particles), automatic dt,
 after a warm-up that compiles/loads the kernels. For each case the run is
 repeated and the fastest repetition kept (the machine is shared):
 
-* ``step``: seconds per bare step (no operations);
-* ``sampled_<case>_every_<k>``: seconds per step with a ``StressSampler``
-  every ``k`` = 1 and 10 steps; relative cost ``(t - t_step) / t_step``.
+* ``step``: seconds per bare step (no operations), best of ``--repeats``
+  chunks of ``--steps`` steps;
+* ``sample_<case>``: seconds per ``StressSampler`` call (on the same state,
+  best of ``--repeats`` chunks of ``--steps`` calls); the relative cost of
+  sampling every ``k`` steps is ``t_sample / (k t_step)``;
+* ``end_to_end_<case>_every_<k>``: seconds per step with the sampler attached
+  (noisier on a shared machine; for reference).
 
 Cases: ``core`` (one bin = the central half of each edge, the default use),
 ``box`` (whole box, one bin), ``slabs20`` (20 slabs across the core).
@@ -58,9 +62,9 @@ def time_per_step(sim: vr.Simulation, steps: int, repeats: int) -> float:
 def main() -> None:
     """Run the benchmark, print and write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--edge", type=float, default=8.0)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=10)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args()
 
@@ -84,20 +88,30 @@ def main() -> None:
     t_step = time_per_step(sim, args.steps, args.repeats)
     results["step"] = t_step
     for name in regions:
+        s = StressSampler(regions[name], bins[name], period=1)
+        s.attach(sim)
+        best = float("inf")
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            for _ in range(args.steps):
+                s(sim)
+            best = min(best, (time.perf_counter() - t0) / args.steps)
+        results[f"sample_{name}"] = best
         for every in (1, 10):
             s = StressSampler(regions[name], bins[name], period=every)
             sim.add(s)
             t = time_per_step(sim, args.steps, args.repeats)
             sim.operations.remove(s)
-            results[f"sampled_{name}_every_{every}"] = t
+            results[f"end_to_end_{name}_every_{every}"] = t
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2
     t_ref = min(t_step, t_step2)
-    rel = {
-        k.replace("sampled_", ""): (v - t_ref) / t_ref
-        for k, v in results.items()
-        if k.startswith("sampled_")
-    }
+    rel = {}
+    for name in regions:
+        for every in (1, 10):
+            rel[f"{name}_every_{every}"] = results[f"sample_{name}"] / (every * t_ref)
+            e2e = results[f"end_to_end_{name}_every_{every}"]
+            rel[f"{name}_every_{every}_end_to_end"] = (e2e - t_ref) / t_ref
     targets = {"core_every_1": 0.30, "core_every_10": 0.05}
     out = {
         "benchmark": "bench_stress",

@@ -2,7 +2,7 @@
 
 Per-step order (modified velocity Verlet, physics.md section 6)::
 
-    kick_drift        v <- v + dt/2m f ; v~ <- v + dt/m f ; r <- r + dt v ; wrap
+    kick_drift        v <- v + dt/2m f ; v~ <- v + lambda dt/m f ; r <- r + dt v ; wrap
     box update        (Lees-Edwards offset advances, if any)
     neighbour list    rebuilt (and particles re-sorted) if some moved > skin/2
     density           d_i by summation, Tait p_i
@@ -67,6 +67,12 @@ class Simulation:
         force_dt: accept a dt above the stability limit.
         rho_bounds: relative density bounds (rho/rho0) outside which the run
             stops as unstable.
+        predictor_lambda: Groot-Warren lambda of the velocity predictor
+            ``v~ = v + lambda dt/m f`` entering the dissipative force. Default
+            0.5: measured equipartition error < 0.5 % up to dt = 1.6e-3 for the
+            paper fluid, whereas lambda = 1 (physics.md 6, LAMMPS fix sph)
+            runs 6.6 % cold at the automatic dt (0.8 % at dt = 1e-4); see
+            docs/validation.md.
     """
 
     def __init__(
@@ -79,6 +85,7 @@ class Simulation:
         v_flow: float = 0.0,
         force_dt: bool = False,
         rho_bounds: tuple[float, float] = (0.5, 2.0),
+        predictor_lambda: float = 0.5,
     ) -> None:
         if fluid.dim != state.dim:
             raise ConfigError("fluid.dim", fluid.dim, f"the box dimension {state.dim}")
@@ -140,6 +147,10 @@ class Simulation:
         self.le_dv = 0.0
         self._le_offset_at_build = 0.0
         self.sort_particles = True
+        # Groot-Warren predictor v~ = v + lam dt/m f (physics.md 6)
+        self.lam = float(predictor_lambda)
+        if not 0.0 <= self.lam <= 1.0:
+            raise ConfigError("predictor_lambda", predictor_lambda, "0 <= lambda <= 1")
         w0, f0 = fluid.kernel_prefactors()
         self._w0, self._f0 = w0, f0
         self._forces_valid = False
@@ -289,6 +300,7 @@ class Simulation:
                 h2,
                 self.le_offset,
                 self.le_dv,
+                self.lam,
             )
             if bad:
                 raise SimulationUnstable(
