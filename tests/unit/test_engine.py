@@ -81,8 +81,17 @@ def test_forces_sum_of_exactly_antisymmetric_pairs(zeta):
         z = np.uint64(hash_pair(key, st.tag[i], st.tag[j], 0))
         xi = noise_from_hash(z, kind)
         sc, sd, sr = sdpd_pair_central(
-            r, d @ dv, st.P[i], st.P[j], st.d[i], st.d[j], inv_h, f0, a + b,
-            sig_par, xi,
+            r,
+            d @ dv,
+            st.P[i],
+            st.P[j],
+            st.d[i],
+            st.d[j],
+            inv_h,
+            f0,
+            a + b,
+            sig_par,
+            xi,
         )
         f[i] += (sc + sd + sr) * d
         f[j] -= (sc + sd + sr) * d
@@ -108,7 +117,11 @@ def run_in_subprocess(tmp_path, threads, seed, dim=2, steps=150):
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     out = str(tmp_path / f"traj_{threads}_{seed}_{dim}.npy")
     code = SCRIPT.format(
-        root=root, dim=dim, edge=4.0 if dim == 2 else 2.5, seed=seed, steps=steps,
+        root=root,
+        dim=dim,
+        edge=4.0 if dim == 2 else 2.5,
+        seed=seed,
+        steps=steps,
         out=out,
     )
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
@@ -165,8 +178,13 @@ def test_box_smaller_than_kernel_is_refused():
 
 @pytest.mark.parametrize(
     ("key", "kw"),
-    [("fluid.eta", {"eta": -1.0}), ("fluid.c", {"c": 0.0}), ("fluid.pb", {"pb": -5}),
-     ("fluid.zeta", {"zeta": 100.0}), ("fluid.noise", {"noise": "pink"})],
+    [
+        ("fluid.eta", {"eta": -1.0}),
+        ("fluid.c", {"c": 0.0}),
+        ("fluid.pb", {"pb": -5}),
+        ("fluid.zeta", {"zeta": 100.0}),
+        ("fluid.noise", {"noise": "pink"}),
+    ],
 )
 def test_bad_fluid_parameters(key, kw):
     with pytest.raises(vr.ConfigError, match=key.replace(".", r"\.")):

@@ -138,7 +138,7 @@ def transverse_viscosity(
             ]
         )  # (blocks, lags, pairs)
 
-        def nu_of(blocks: np.ndarray) -> float:
+        def nu_of(blocks: np.ndarray, k2: np.ndarray = k2) -> float:
             c = blocks.mean(axis=0)  # (lags, pairs)
             # scale each mode's time axis by its k^2 (non-cubic boxes): fit the
             # rate per mode on the averaged correlation, then nu = rate / k^2
