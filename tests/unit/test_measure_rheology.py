@@ -128,3 +128,14 @@ def test_reverse_poiseuille_force_signs():
 
     ReversePoiseuilleForce(1.5).add_forces(FakeSim())
     np.testing.assert_allclose(FakeState.force[:, 0], [3.0, -3.0, 0.0])
+
+
+def test_principal_method_is_not_biased_by_noise(rng):
+    # noise much larger than the signal: per-sample sigma_1 - sigma_2 would be
+    # biased upward (~ noise^2 / signal); the time-mean stress is not
+    L = np.diag([1.0, -1.0, 0.0])
+    s = newtonian_series(rng, L, 3.0, noise=20.0, n=20000, dim=2)
+    eta_P = planar_extensional_viscosity(s, 1.0, method="principal")
+    assert eta_P.covers(12.0, 4.0)
+    s1, s2 = principal_stresses(s)
+    assert (s1 - s2).mean() > 20.0  # the biased per-sample estimate

@@ -126,6 +126,26 @@ def principal_stresses(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c + r, c - r
 
 
+def principal_difference_series(stress: np.ndarray) -> np.ndarray:
+    """Linearised series of ``sigma_1 - sigma_2`` of the time-mean stress.
+
+    ``sigma_1 - sigma_2 = 2R``, ``R = sqrt(((s_xx - s_yy)/2)^2 + s_xy^2)``
+    (symmetric part of s_xy) is non-linear: evaluated sample by sample its
+    mean is biased upward by the fluctuations (by ~var/R). This returns
+    ``2R(<s>) + grad(2R)(<s>) . (s_t - <s>)``, whose mean is exactly
+    ``sigma_1 - sigma_2`` of the mean stress and whose standard error is the
+    first-order (delta-method) error with the correlations of the series.
+    """
+    s = _series(stress)
+    d = s[:, 0, 0] - s[:, 1, 1]
+    q = 0.5 * (s[:, 0, 1] + s[:, 1, 0])
+    md, mq = d.mean(), q.mean()
+    R = math.sqrt(0.25 * md * md + mq * mq)
+    if R == 0.0:
+        return np.full(d.shape, 0.0)
+    return 2.0 * R + (md / (2.0 * R)) * (d - md) + (2.0 * mq / R) * (q - mq)
+
+
 def planar_extensional_viscosity(
     stress: np.ndarray,
     rate: Rate,
@@ -141,14 +161,15 @@ def planar_extensional_viscosity(
             (``(sigma_xx - sigma_yy)/eps_dot``), ``lambda_E`` for
             ``method="principal"`` (``(sigma_1 - sigma_2)/lambda_E``; use
             ``strain_rates(L)["lambda_E"]``).
-        method: ``"difference"`` or ``"principal"``.
+        method: ``"difference"`` or ``"principal"``. The principal stresses
+            are those of the time-mean stress (``principal_difference_series``;
+            per-sample principal stresses are biased upward by the noise).
     """
     s = _series(stress)
     if method == "difference":
         a = s[:, 0, 0] - s[:, 1, 1]
     elif method == "principal":
-        s1, s2 = principal_stresses(s)
-        a = s1 - s2
+        a = principal_difference_series(s)
     else:
         raise ConfigError("method", method, "'difference' or 'principal'")
     return _divide(_analyse(a, equilibrate, t0), rate, "eps_dot")
