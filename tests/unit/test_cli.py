@@ -83,8 +83,9 @@ BAD = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
-def test_bad_input_exits_2_and_writes_nothing(tmp_path, case):
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, case, capsys, monkeypatch):
     text, key = BAD[case]
+    monkeypatch.chdir(tmp_path)
     np.save(tmp_path / "field.npy", np.zeros((3, 3, 3)))  # 2D needs (n, n, 2)
     f = write(tmp_path, text)
     out = tmp_path / "run"
@@ -95,8 +96,11 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, case):
     assert key in errors[0]
     assert not out.exists()
     assert not (tmp_path / "runs").exists()
-    c = vrheo("check", str(f), cwd=tmp_path)
-    assert c.returncode == 2 and key in c.stderr
+    # check, in-process (same code path, no interpreter start)
+    from vrheo.cli.main import main
+
+    assert main(["check", str(f)]) == 2
+    assert key in capsys.readouterr().err
 
 
 def test_check_prints_derived_quantities(tmp_path):

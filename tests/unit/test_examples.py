@@ -38,11 +38,16 @@ def test_there_are_examples_with_headers():
 
 
 @pytest.mark.parametrize("path", RUNS, ids=[f.stem for f in RUNS])
-def test_example_runs_a_few_steps(tmp_path, path):
+def test_example_runs_a_few_steps(tmp_path, path, capsys):
+    # in-process (the CLI's own subprocess tests are in test_cli.py): saves
+    # the interpreter start and imports of each example
+    from vrheo.cli.main import main
+
     steps = "2" if "3d" in path.stem else "10"
     out = tmp_path / path.stem
-    r = vrheo("run", str(path), "--steps", steps, "--out", str(out), cwd=tmp_path)
-    assert r.returncode == 0, r.stdout + r.stderr
+    code = main(["run", str(path), "--steps", steps, "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.out + captured.err
     res = json.loads((out / "results.json").read_text())
     assert res["finished"] and res["step"] == int(steps)
     assert (out / "report.html").exists()
