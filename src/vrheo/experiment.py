@@ -1091,6 +1091,10 @@ def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
             payload = resume_run(run_dir)
             status = "finished"
         else:
+            if run_dir.exists() and not (run_dir / MANIFEST_NAME).exists():
+                import shutil
+
+                shutil.rmtree(run_dir)  # killed before its manifest: start afresh
             cfg = validate_experiment(config)
             payload = start_run(cfg, run_dir, overwrite=True)
             status = "finished"
@@ -1172,8 +1176,9 @@ def run_sweep(
         steps: override ``run.steps`` of every member (trial runs).
 
     Members whose folder holds a finished run are not rerun; interrupted ones
-    resume from their last checkpoint. Each member runs with ``run.threads``
-    (default 1: the parallelism is across members).
+    resume from their last checkpoint. With ``scheduler``, ``out_dir`` must be
+    on a file system that the workers share (same path). Each member runs
+    with ``run.threads`` (default 1: the parallelism is across members).
     """
     import os
     from pathlib import Path

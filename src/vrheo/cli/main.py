@@ -433,7 +433,13 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run an experiment file")
     r.add_argument("file")
     r.add_argument("--out", default=None, help="run folder (default runs/<name>)")
-    r.add_argument("--steps", type=int, default=None, help="override run.steps")
+    r.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="override run.steps (a trial run: if the equilibration "
+        "is not shorter, it becomes steps // 2)",
+    )
     r.add_argument(
         "--overwrite", action="store_true", help="replace an existing run folder"
     )
