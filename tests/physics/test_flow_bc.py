@@ -1,0 +1,189 @@
+"""Validation of the arbitrary-flow boundary condition (issue 3, physics.md 8).
+
+Paper parameters: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1,
+l = 8h, l_bc = 2h, l_0 = 3.75h (2D box 15.6 x 15.6, 6084 particles), automatic
+dt (7.6e-4), stagnation point at the centre, core bins of 0.5h (16 x 16).
+
+The core velocity error is dominated by thermal noise: per sample and bin the
+velocity scatter is sqrt(kT/m)/sqrt(4) = 2.5 per component against |v_bar|_rms
+~ 2-3, and the hydrodynamic modes decorrelate over ~20 steps. The CI versions
+(< 60 s) therefore check the *systematic* part through the fitted core
+gradient (statistical error ~1 %) plus a noise-level bound on the L2 error;
+the long versions (``slow``) check the L2 error <= 5e-2 itself.
+
+Reset interval: the seed resets every 10 steps of dt = 1e-4, i.e. every 1e-3
+time units. At the automatic dt that is N_u = 1; N_u = 10 at dt = 7.6e-4
+(7.6e-3 time units) lets the buffer's pressure decelerate Omega_bc between
+resets and under-imposes extensional rates by ~4.5 % (measured, see
+docs/validation_flow.md). Shear is also run at N_u = 10.
+
+Run by hand with ``pytest -s -m validation tests/physics/test_flow_bc.py``
+(``-m "validation and slow"`` for the long ones); numbers are printed.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+import vrheo as vr
+from vrheo.flow.calibrate import bc_velocity_check
+from vrheo.flow.domain import FlowDomain
+from vrheo.flow.fields import (
+    mixed_flow,
+    planar_extension,
+    simple_shear,
+    uniaxial_extension,
+)
+from vrheo.flow.imposition import VelocityImposition
+from vrheo.flow.metrics import FlowFieldSampler
+
+H = 0.8
+PAPER_FLUID = {"rho0": 1.0, "c": 80.0, "eta": 3.0, "kT": 1.0}
+
+FLOWS = {
+    "shear": lambda dim, xc: simple_shear(1.0, dim=dim, x_c=xc),
+    "extension": lambda dim, xc: planar_extension(1.0, dim=dim, x_c=xc),
+    "mixed": lambda dim, xc: mixed_flow(0.5, 1.0, -0.5, dim=dim, x_c=xc),
+    "uniaxial": lambda dim, xc: uniaxial_extension(1.0, x_c=xc),
+}
+
+
+def run_case(
+    flow: str,
+    n_steps: int,
+    n_u: int,
+    dim: int = 2,
+    l: float = 8 * H,
+    l_bc: float = 2 * H,
+    l_0: float = 3.75 * H,
+    dt: float | None = None,
+    transient: int = 500,
+    seed: int = 7,
+    block_samples: int = 500,
+) -> dict:
+    """One boundary-driven run; returns the core and Omega_bc metrics."""
+    dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
+    field = FLOWS[flow](dim, dom.center)
+    fluid = vr.SDPDFluid(dim, H, **PAPER_FLUID)
+    state = dom.build(fluid, seed=seed, field=field, flow_init="inner")
+    corners = np.array([dom.bc_lo, dom.bc_hi])
+    v_flow = float(np.abs(field(corners)).max())
+    sim = vr.Simulation(state, fluid, dt=dt, seed=seed, v_flow=v_flow)
+    sim.add(VelocityImposition(field, dom, period=n_u))
+    core = FlowFieldSampler(
+        dom, field, period=1, start_step=transient, block_samples=block_samples
+    )
+    bc = FlowFieldSampler(
+        dom, field, period=1, region="bc", start_step=transient,
+        block_samples=block_samples,
+    )  # fmt: skip
+    sim.add(core)
+    sim.add(bc)
+    t0 = time.perf_counter()
+    sim.run(n_steps)
+    wall = time.perf_counter() - t0
+    L = field.gradient
+    fit = core.fit_gradient()
+    out = {
+        "flow": flow,
+        "dim": dim,
+        "n_particles": state.n,
+        "dt": sim.dt,
+        "N_u": n_u,
+        "n_steps": n_steps,
+        "transient": transient,
+        "wall_s": wall,
+        "core": core.summary(),
+        "bc_check": bc_velocity_check(bc),
+        "bc_kT": bc.temperature(),
+        "gradient_rel_error": float(np.linalg.norm(fit["L"] - L) / np.linalg.norm(L)),
+        "counts": dom.counts(sim.state.pos),
+    }
+    print(f"\n[flow-bc] {json.dumps(out, default=float)}")
+    return out
+
+
+def _check_common(res: dict, kT_tol: float | None) -> None:
+    core = res["core"]
+    assert core["density_max_rel"] <= 0.05
+    if kT_tol is not None:
+        assert abs(core["kT"] - PAPER_FLUID["kT"]) <= kT_tol * PAPER_FLUID["kT"]
+    # the imposed velocity is recovered in Omega_bc (seed criterion)
+    assert res["bc_check"]["ratio"] > 0.95
+
+
+# -- CI versions (< ~60 s each) -------------------------------------------------
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize(("flow", "n_u"), [("shear", 10), ("extension", 1)])
+def test_2d_flow_core_field_ci(flow, n_u):
+    """Core gradient within 3 % of L; L2 error at its ~2000-sample noise level."""
+    res = run_case(flow, n_steps=2500, n_u=n_u)
+    assert res["gradient_rel_error"] <= 0.03
+    # the noise level after 2000 samples is ~0.15-0.2 (no imposition: ~1)
+    assert res["core"]["l2_error"] <= 0.3
+    _check_common(res, kT_tol=None)
+
+
+@pytest.mark.validation
+def test_2d_mixed_flow_core_field_ci():
+    """gamma_x, gamma_y and eps_dot all non-zero (rotation included)."""
+    res = run_case("mixed", n_steps=2500, n_u=1)
+    assert res["gradient_rel_error"] <= 0.03
+    assert res["core"]["l2_error"] <= 0.3
+    _check_common(res, kT_tol=None)
+
+
+@pytest.mark.validation
+def test_2d_core_temperature_ci():
+    """Core kT within 3 % of kT (dt = 2e-4: the engine's own dt bias is
+    -6 % at the automatic dt 7.6e-4, -2 % at 2e-4; reset every 1e-3)."""
+    res = run_case("extension", n_steps=1500, n_u=5, dt=2e-4, transient=300)
+    _check_common(res, kT_tol=0.03)
+
+
+@pytest.mark.validation
+def test_3d_uniaxial_extension_runs_stably_ci():
+    """Tiny 3D box (l = 2h, l_bc = h, l_0 = h/2; 8000 particles), 200 steps.
+
+    Stability, density and temperature only: with m = 0.008 the thermal
+    speed is 11 per component, so the core field of 200 samples is noise
+    (its error is reported, not bounded; see the slow version).
+    """
+    res = run_case(
+        "uniaxial", 200, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=50
+    )
+    assert res["core"]["density_max_rel"] <= 0.05
+    assert np.isfinite(res["core"]["l2_error"])
+    # the engine's dt bias (-6 % at the automatic dt) plus sampling noise
+    assert abs(res["core"]["kT"] - 1.0) <= 0.1
+
+
+# -- long versions (by hand) ----------------------------------------------------
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("flow", "n_u"), [("shear", 10), ("shear", 1), ("extension", 1), ("mixed", 1)]
+)
+def test_2d_flow_l2_error_slow(flow, n_u):
+    """The issue's bound: core L2 error <= 5e-2 (bins 0.5h), density <= 5 %."""
+    res = run_case(flow, n_steps=40000, n_u=n_u, transient=1000, block_samples=2000)
+    assert res["core"]["l2_error"] <= 5e-2
+    assert res["gradient_rel_error"] <= 0.02
+    _check_common(res, kT_tol=None)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_3d_uniaxial_extension_slow():
+    """3D l = 4h, l_bc = 2h, l_0 = h (64000 particles): stable, error reported."""
+    res = run_case("uniaxial", 2000, n_u=1, dim=3, l=4 * H, l_0=H, transient=300)
+    assert res["core"]["density_max_rel"] <= 0.05
+    assert res["gradient_rel_error"] <= 0.1
