@@ -467,6 +467,9 @@ class Experiment:
         self.domain = None
         self.field = None
         self.streaming: Callable[[np.ndarray], np.ndarray] | None = None
+        self.user_field = (
+            cfg.flow.field_file is not None or cfg.flow.nodal_velocities is not None
+        )
         self.L = np.zeros((3, 3))
         self.L[: g.dim, : g.dim] = cfg.gradient_tensor()
         imposition = None
@@ -479,7 +482,7 @@ class Experiment:
         with warnings.catch_warnings():
             # the config layer already warned (dt, divergence), with the reason
             warnings.simplefilter("ignore")
-            if cfg.flow.preset == "none" and cfg.flow.field_file is None:
+            if cfg.flow.preset == "none" and not self.user_field:
                 self.sim = Simulation(self._box_state(), self.fluid, **sim_kw)
             elif cfg.flow.method == "lees_edwards":
                 from .flow.lees_edwards import LeesEdwardsSimulation
@@ -557,6 +560,12 @@ class Experiment:
 
             values = load_field_file(flow.field_file, D)
             field = GridField(values, domain.bc_lo[:D], domain.bc_hi[:D])
+        elif flow.nodal_velocities is not None:
+            from .flow.fields import NodalField, node_bounds
+
+            corners = np.asarray(flow.nodal_velocities, dtype=np.float64)
+            lo, hi = node_bounds(domain, flow.nodes)
+            field = NodalField(corners.reshape((2,) * D + (D,)), lo[:D], hi[:D])
         else:
             xc = np.zeros(3)
             xc[:D] = cfg.flow_center()
@@ -655,7 +664,8 @@ class Experiment:
             "planar_extension": ("trouton_input", "1"),
             "uniaxial_extension": ("trouton_input", "1"),
             "mixed": ("eta_principal_over_eta", "1"),
-        }[preset if self.cfg.flow.field_file is None else "none"]
+            "user": ("velocity_l2_error", "1"),
+        }[preset if not self.user_field else "user"]
 
     def main_estimate(self) -> tuple[str, float, float] | None:
         """The headline quantity's current mean and error, or None (no data)."""
@@ -722,7 +732,7 @@ class Experiment:
 
         S = self.recorder.stress_series()
         flow = cfg.flow
-        preset = flow.preset if flow.field_file is None else "none"
+        preset = flow.preset if not self.user_field else "none"
         rates = rh.strain_rates(self.L)
         if preset == "simple_shear":
             es = rh.shear_viscosity(S, flow.gamma_dot)
@@ -818,14 +828,15 @@ class Experiment:
         out: dict[str, Any] = {}
         for a in range(D):
             for b in range(D):
-                if self.L[a, b] != 0 or (a == 0 and b == 1):
+                if self.user_field or self.L[a, b] != 0 or (a, b) == (0, 1):
                     out[f"L_{'xyz'[a]}{'xyz'[b]}_measured"] = {
                         "value": float(G[a, b]),
                         "error": float("nan"),
                         "unit": "1/time",
                         "n_samples": int(rec.prof_samples),
-                        "description": f"core velocity gradient (imposed "
-                        f"{self.L[a, b]:.6g}), linear fit of the velocity map",
+                        "description": "core velocity gradient, linear fit of "
+                        "the velocity map"
+                        + ("" if self.user_field else f" (imposed {self.L[a, b]:.6g})"),
                     }
         if den > 0:
             out["velocity_l2_error"] = {
@@ -909,7 +920,7 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
     if cfg.output.profiles and exp.recorder.prof_samples > 0:
         prof = exp.recorder.profiles()
         flow = cfg.flow
-        if flow.preset == "planar_extension" and flow.field_file is None:
+        if flow.preset == "planar_extension":
             from .measure.profiles import trouton_profile
 
             # against the input eta: Newtonian 4 (paper Fig. 7b)

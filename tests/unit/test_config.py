@@ -241,3 +241,17 @@ def test_units_table_checked_and_converted():
     assert stress2d["unit"] == "N/m"
     assert stress2d["value"] == pytest.approx(4.11e-21 / 1e-12)
     assert conv.convert(1.0, 0.0, "1") == {"value": 1.0, "error": 0.0, "unit": ""}
+
+
+def test_nodal_velocities_checked():
+    good = [[-2.0, 2.0], [-2.0, -2.0], [2.0, 2.0], [2.0, -2.0]]
+    cfg = validate_experiment(
+        base(geometry={"l_bc": 1.6}, flow={"nodal_velocities": good})
+    )
+    assert cfg.max_flow_speed() == pytest.approx(8**0.5)
+    (line,) = problems(
+        base(geometry={"l_bc": 1.6}, flow={"nodal_velocities": good[:3]})
+    )
+    assert line.startswith("flow.nodal_velocities") and "4 corner" in line
+    (line,) = problems(base(flow={"nodal_velocities": good}))
+    assert line.startswith("geometry.l_bc")

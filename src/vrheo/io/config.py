@@ -141,6 +141,18 @@ class FlowConfig(BaseModel):
         "array 'velocity', of shape (n_1, ..., n_D, D), n_k >= 2; set "
         "preset = 'none'",
     )
+    nodal_velocities: list[list[float]] | None = Field(
+        None,
+        description="2^D corner velocities (D numbers each), bilinear/trilinear "
+        "interpolation (physics.md 8); corners in the order (x_1,y_1), (x_1,y_2), "
+        "(x_2,y_1), (x_2,y_2) in 2D, z fastest in 3D (x_1 < x_2 the two nodes); "
+        "set preset = 'none'",
+    )
+    nodes: Literal["outer", "core"] = Field(
+        "outer",
+        description="node convention of nodal_velocities: outer corners of "
+        "Omega_bc, or core corners (then extrapolated over Omega_bc)",
+    )
     method: Literal["boundary", "lees_edwards"] = Field(
         "boundary",
         description="boundary: velocity imposition in the shell (the virtual "
@@ -328,6 +340,12 @@ class ExperimentConfig(BaseModel):
     def max_flow_speed(self) -> float:
         """Largest |v_bar - v_c| over the imposed region (core + shell) corners
         (for a field file: the largest nodal speed)."""
+        if self.flow.nodal_velocities is not None:
+            v = np.asarray(self.flow.nodal_velocities, dtype=np.float64)
+            grow = 1.0
+            if self.flow.nodes == "core":  # extrapolated over the shell
+                grow = 1.0 + 2.0 * self.geometry.l_bc / float(self.core_lengths.min())
+            return float(np.sqrt((v**2).sum(axis=-1)).max()) * grow
         if self.flow.field_file is not None:
             try:
                 v = load_field_file(self.flow.field_file, self.geometry.dim)
@@ -637,6 +655,31 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
         out.append(
             Problem("geometry.l_bc", g.l_bc, "a shell width > 0 to impose the flow")
         )
+    if flow.nodal_velocities is not None:
+        nv = flow.nodal_velocities
+        if len(nv) != 2**D or any(len(v) != D for v in nv):
+            out.append(
+                Problem(
+                    "flow.nodal_velocities",
+                    nv,
+                    f"{2**D} corner velocities of {D} numbers each",
+                )
+            )
+        elif flow.preset != "none" or flow.field_file is not None:
+            out.append(
+                Problem(
+                    "flow.nodal_velocities",
+                    "...",
+                    "nodal velocities replace the preset and the field "
+                    "file: set preset = 'none', no field_file",
+                )
+            )
+        elif not all(math.isfinite(x) for v in nv for x in v):
+            out.append(Problem("flow.nodal_velocities", nv, "finite velocities"))
+        elif g.l_bc <= 0:
+            out.append(
+                Problem("geometry.l_bc", g.l_bc, "a shell width > 0 to impose the flow")
+            )
     if flow.field_file is not None:
         if flow.preset != "none" or flow.L is not None:
             out.append(
