@@ -285,3 +285,22 @@ def test_kinetic_part_at_equilibrium_is_minus_n_kT():
     assert abs(xy.mean) < 3 * xy.sem
     assert abs(xx.mean - np.mean(kts)) < 3 * xx.sem
     assert np.all(kin[:, 2, :] == 0) and np.all(kin[:, :, 2] == 0)
+
+
+@pytest.mark.parametrize("which", ["sheared", "3d"])
+def test_one_bin_regions_tiling_the_box_sum_to_global(which, sheared_sim, sim3d):
+    # each region uses the single-bin kernel (with its row skipping); the
+    # regions tile the box, so their volume-weighted sum is the global stress
+    sim = sheared_sim if which == "sheared" else sim3d
+    dim = sim.state.dim
+    stream = getattr(sim, "streaming_velocity", None)
+    L = sim.L[:dim]
+    cuts = [np.array([0.0, 0.3, 0.55, 1.0]) * L[k] for k in range(dim)]
+    total = np.zeros((N_PARTS, 3, 3))
+    for idx in np.ndindex(*(3,) * dim):
+        lo = np.array([cuts[k][idx[k]] for k in range(dim)])
+        hi = np.array([cuts[k][idx[k] + 1] for k in range(dim)])
+        vol = np.prod(hi - lo)
+        total += ik_stress(sim, (lo, hi), 1, stream)[0] * vol
+    glob = global_virial_stress(sim, stream)
+    np.testing.assert_allclose(total / np.prod(L), glob, rtol=0, atol=1e-11)

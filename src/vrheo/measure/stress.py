@@ -307,6 +307,35 @@ def _x_image_range(xa, xb, s_off, Lx, inside):
 
 
 @njit(inline="always", cache=True)
+def _axis_gap(x, lo, hi, Lk):
+    """Periodic distance from coordinate x to the interval [lo, hi) (0 inside)."""
+    t = x - lo
+    t -= Lk * np.floor(t / Lk)
+    w = hi - lo
+    if t < w:
+        return 0.0
+    return min(t - w, Lk - t)
+
+
+@njit(inline="always", cache=True)
+def row_far_from_region(x, y, z, lo, hi, L, dim, le_offset, h):
+    """True when no pair segment of length < h starting at (x, y, z) can reach
+    the region [lo, hi) (so the whole row can be skipped).
+
+    y and z are tested periodically; x too, unless a Lees-Edwards offset is set
+    and the particle is within h of a y face (its cross-face pairs are shifted
+    in x by the offset).
+    """
+    if _axis_gap(y, lo[1], hi[1], L[1]) >= h:
+        return True
+    if dim == 3 and _axis_gap(z, lo[2], hi[2], L[2]) >= h:
+        return True
+    if le_offset != 0.0 and (y < h or y >= L[1] - h):
+        return False
+    return _axis_gap(x, lo[0], hi[0], L[0]) >= h
+
+
+@njit(inline="always", cache=True)
 def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
     """Fraction ``ell`` of the segment ``r_i -> r_i - r_ij`` inside ``[lo, hi)``.
 
@@ -547,8 +576,13 @@ def one_bin_pair_virial_rows(
             by the caller.
     """
     n = pos.shape[0]
+    h = math.sqrt(h2)
     if dim == 2:
         for i in prange(n):
+            if not exact_box and row_far_from_region(
+                pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, h
+            ):
+                continue
             s000 = 0.0
             s001 = 0.0
             s010 = 0.0
@@ -646,6 +680,10 @@ def one_bin_pair_virial_rows(
             acc[i, 22] = s211
         return
     for i in prange(n):
+        if not exact_box and row_far_from_region(
+            pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, h
+        ):
+            continue
         s000 = 0.0
         s001 = 0.0
         s002 = 0.0
@@ -842,6 +880,7 @@ def bin_ik_stress(
     hi = np.empty(3)
     for k in range(3):
         hi[k] = lo[k] + nb[k] * width[k]
+    h = math.sqrt(h2)
     buf = np.zeros((n_chunks, n_bins, N_PARTS, 3, 3))
     for c in prange(n_chunks):
         i0 = (c * n) // n_chunks
@@ -851,6 +890,10 @@ def bin_ik_stress(
             x0 = pos[i, 0]
             y0 = pos[i, 1]
             z0 = pos[i, 2]
+            if not exact_box and row_far_from_region(
+                x0, y0, z0, lo, hi, L, dim, le_offset, h
+            ):
+                continue
             for kk in range(start[i], start[i + 1]):
                 j = idx[kk]
                 if j <= i or (frozen[i] != 0 and frozen[j] != 0):
