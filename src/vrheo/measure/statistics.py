@@ -145,6 +145,12 @@ def mean_with_error(
     )
 
 
+def _smaller(a: float, b: float) -> float:
+    """The smaller of two counts, ignoring unknown ones (0 or nan)."""
+    known = [v for v in (a, b) if v == v and v > 0]
+    return min(known) if known else 0
+
+
 def ratio_of(num: MeanWithError, den: MeanWithError) -> MeanWithError:
     """``num / den`` of two independent estimates, first-order error.
 
@@ -154,7 +160,12 @@ def ratio_of(num: MeanWithError, den: MeanWithError) -> MeanWithError:
     r = num.mean / den.mean
     s = math.hypot(num.sem / den.mean, num.mean * den.sem / den.mean**2)
     return MeanWithError(
-        r, abs(s), float("nan"), min(num.n_eff, den.n_eff), 0, min(num.n, den.n)
+        r,
+        abs(s),
+        float("nan"),
+        _smaller(num.n_eff, den.n_eff),
+        0,
+        int(_smaller(num.n, den.n)),
     )
 
 
