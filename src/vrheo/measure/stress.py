@@ -1344,7 +1344,10 @@ def ik_stress_sums(
     """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
 
     Args:
-        sim: a completed-step ``Simulation`` (forces of ``state.step``).
+        sim: a ``Simulation`` after at least one completed step (the pair
+            forces are re-evaluated with ``state.vel_pred``, the velocities of
+            the step's dissipative forces; before the first step the engine
+            evaluates forces with ``state.vel`` instead).
         grid: the bins. streaming: the streaming field (callable) or None.
         bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``
             of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
