@@ -1163,6 +1163,7 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
         "error": errs,
         "replicas": nrep,
         "quantity": qty,
+        "reference": 1.0 if qty.endswith("_over_eta") else None,
     }
 
 

@@ -54,7 +54,9 @@ def format_value(value: float | None, error: float | None) -> str:
     expo = math.floor(math.log10(abs(value))) if value != 0 else 0
     if -3 <= expo < 6:
         digits = max(0, 1 - math.floor(math.log10(error)))
-        return f"{value:.{digits}f} ± {error:.2g}"
+        if digits == 0:  # error >= 10: 2 significant digits, no decimals
+            return f"{value:.0f} ± {float(f'{error:.2g}'):.0f}"
+        return f"{value:.{digits}f} ± {error:.{digits}f}"
     m, e = value / 10.0**expo, error / 10.0**expo
     digits = max(0, 1 - math.floor(math.log10(e))) if e > 0 else 3
     return f"({m:.{digits}f} ± {e:.{digits}f})e{expo:+03d}"
