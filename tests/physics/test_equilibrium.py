@@ -15,27 +15,21 @@ def run_equilibrium(dim, noise, steps, sample_every, edge):
     sim = make_fluid_sim(dim=dim, edge=edge, dt=None, seed=21, noise=noise)
     sim.run(steps // 5)  # relax the lattice
     st = sim.state
-    kts, comp = [], []
-    nbins = 2
-    V_bin = sim.state.box.volume / nbins**dim
+    # the smallest wavevectors of the box: (1,0,0), (0,1,0), (1,1,0) 2 pi / L
+    ks = [np.array(v) * 2 * np.pi / edge for v in ([1, 0, 0], [0, 1, 0], [1, 1, 0])]
+    kts, sk = [], []
     for _ in range(steps // sample_every):
         sim.run(sample_every)
         kts.append(kinetic_temperature(st.vel, st.mass, dim))
-        comp.append(st.vel[:, :dim].copy())
-        idx = np.floor(st.pos[:, :dim] / (edge / nbins)).astype(int).clip(0, nbins - 1)
-        flat = np.ravel_multi_index(idx.T, (nbins,) * dim)
-        counts = np.bincount(flat, minlength=nbins**dim)
-        comp[-1] = counts
-    kts = np.array(kts)
-    counts = np.array(comp)
-    return sim, kts, counts, V_bin
+        sk.append([abs(np.exp(1j * (st.pos @ k)).sum()) ** 2 / st.n for k in ks])
+    return sim, np.array(kts), np.array(sk)
 
 
 @pytest.mark.validation
 @pytest.mark.parametrize("noise", ["uniform", "gaussian"])
 @pytest.mark.parametrize(("dim", "edge", "steps"), [(2, 6.4, 3000), (3, 2.4, 1200)])
 def test_equipartition_and_uniform_density(dim, edge, steps, noise):
-    sim, kts, counts, V_bin = run_equilibrium(dim, noise, steps, 20, edge)
+    sim, kts, sk = run_equilibrium(dim, noise, steps, 20, edge)
     kT = sim.fluid.kT
     mean = kts.mean()
     # samples 20 steps apart are nearly independent for this observable
@@ -43,15 +37,14 @@ def test_equipartition_and_uniform_density(dim, edge, steps, noise):
     print(f"{dim}D {noise}: kT_kin = {mean:.4f} +- {sem:.4f} (target {kT})")
     assert abs(mean - kT) < 0.02 * kT
     assert abs(mean - kT) < 4 * sem + 0.005
-    # bin-count variance / mean -> S(0) = kT/(m c^2) for a fluid of sound
-    # speed c (compressibility route); the discrete lattice memory and finite
-    # bins allow a factor of a few either way, a Poisson fluid (S = 1) fails
+    # density uniform to the expected fluctuation: the long-wavelength static
+    # structure factor S(k -> 0) = kT/(m c^2) (isothermal compressibility of a
+    # fluid of sound speed c); a random (Poisson) arrangement would give S = 1
     m = sim.state.mass[0]
     s0 = kT / (m * sim.fluid.c**2)
-    s_bin = counts.var(axis=0).mean() / counts.mean()
-    print(f"  S_bin = {s_bin:.4g}, kT/(m c^2) = {s0:.4g}")
-    assert s_bin < 5 * s0
-    rel = np.abs(counts.mean(axis=0) / counts.mean() - 1).max()
-    assert rel < 0.01
+    s_k = sk.mean()
+    s_err = sk.mean(axis=1).std(ddof=1) / np.sqrt(sk.shape[0])
+    print(f"  S(k_min) = {s_k:.4g} +- {s_err:.2g}, kT/(m c^2) = {s0:.4g}")
+    assert 0.6 * s0 < s_k < 1.7 * s0
     rho = sim.state.mass * sim.state.d
     assert abs(rho.mean() - 1.0) < 0.03
