@@ -7,7 +7,8 @@ Thin layer: parse the arguments, load the experiment file, call
 * 1: the simulation failed (e.g. it became unstable);
 * 2: bad input (a problem in the experiment file, one line per problem naming
   the key, the value and what is allowed; an unusable run folder). Nothing is
-  written in that case.
+  written in that case;
+* 130: interrupted (Ctrl-C); the run folder resumes from its last checkpoint.
 
 Usage::
 
@@ -31,6 +32,7 @@ from pathlib import Path
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 def _err(msg: str) -> None:
@@ -287,6 +289,12 @@ def cmd_run(args) -> int:
         prog.close()
         _err(f"the simulation became unstable: {exc}")
         return EXIT_FAILED
+    except KeyboardInterrupt:
+        prog.close()
+        _err(
+            f"interrupted; continue from the last checkpoint with `vrheo resume {out}`"
+        )
+        return EXIT_INTERRUPTED
     prog.close()
     _print_results(payload, out)
     return EXIT_OK
@@ -314,6 +322,10 @@ def cmd_resume(args) -> int:
         prog.close()
         _err(f"the simulation became unstable: {exc}")
         return EXIT_FAILED
+    except KeyboardInterrupt:
+        prog.close()
+        _err(f"interrupted; continue with `vrheo resume {args.run_dir}`")
+        return EXIT_INTERRUPTED
     prog.close()
     _print_results(payload, Path(args.run_dir))
     return EXIT_OK
