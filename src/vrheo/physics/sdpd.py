@@ -35,26 +35,69 @@ from .eos import tait_pressure
 
 
 @njit(inline="always", cache=True)
-def sdpd_pair_central(r, rdotv, P_i, P_j, d_i, d_j, inv_h, f0, c_par, sig_par, xi):
-    """Central pair-force scalars: ``f_ij = (s_C + s_D + s_R) r_ij``.
+def sdpd_pair_scalars(
+    r, inv_r, rdotv, P_sum, inv_dd, inv_sqrt_dd, inv_h, f0, sqrt_f0, c_par, sig_par, xi
+):
+    """Central pair-force scalars ``f_ij = (s_C + s_D + s_R) r_ij`` (hot-loop form).
+
+    With ``om = 1 - r/h``, ``F = f0 om^2`` (Lucy), ``g = F/(d_i d_j)``:
+    ``s_C = (P_i + P_j) F``, ``s_D = -(a+b) g (r_ij.v_ij)/r^2`` and
+    ``s_R = sqrt(2 kT (a+b)/dt) sqrt(g) xi / r`` with ``sqrt(g)`` evaluated as
+    ``sqrt(f0) om / sqrt(d_i d_j)``: no division or square root per pair
+    beyond ``1/r``, from per-particle ``1/d`` and ``1/sqrt(d)``.
 
     Args:
-        r: pair distance (< h). rdotv: r_ij . v_ij.
-        P_i, P_j: p/d^2 of each particle. d_i, d_j: number densities.
-        inv_h, f0: 1/h and 12 w_D / h^(D+2) (Lucy prefactor of F).
+        r, inv_r: pair distance (< h) and its inverse. rdotv: r_ij . v_ij.
+        P_sum: P_i + P_j with P = p/d^2.
+        inv_dd: (1/d_i)(1/d_j). inv_sqrt_dd: (1/sqrt d_i)(1/sqrt d_j).
+        inv_h, f0, sqrt_f0: 1/h, 12 w_D/h^(D+2) and its square root.
         c_par: a + b, the friction along e_ij.
-        sig_par: sqrt(2 kT (a+b) / dt), the noise amplitude along e_ij.
+        sig_par: sqrt(2 kT (a+b)/dt), the noise amplitude along e_ij.
         xi: unit-variance random number of the pair (same for i and j).
 
     Returns:
         (s_C, s_D, s_R): conservative, dissipative and random parts.
     """
-    F = lucy_f(r, inv_h, f0)
-    g = F / (d_i * d_j)
-    s_C = (P_i + P_j) * F
-    s_D = -c_par * g * rdotv / (r * r)
-    s_R = sig_par * math.sqrt(g) * xi / r
+    om = 1.0 - r * inv_h
+    F = f0 * om * om
+    s_C = P_sum * F
+    s_D = -c_par * (F * inv_dd) * rdotv * (inv_r * inv_r)
+    s_R = sig_par * (sqrt_f0 * om * inv_sqrt_dd) * xi * inv_r
     return s_C, s_D, s_R
+
+
+@njit(inline="always", cache=True)
+def sdpd_pair_central(r, rdotv, P_i, P_j, d_i, d_j, inv_h, f0, c_par, sig_par, xi):
+    """``sdpd_pair_scalars`` from the pair's densities (analysis/stress form).
+
+    Bitwise identical to the force driver, which precomputes ``1/d`` and
+    ``1/sqrt(d)`` per particle with the same operations.
+
+    Args:
+        r: pair distance (< h). rdotv: r_ij . v_ij.
+        P_i, P_j: p/d^2 of each particle. d_i, d_j: number densities.
+        inv_h, f0: 1/h and 12 w_D / h^(D+2) (Lucy prefactor of F).
+        c_par: a + b. sig_par: sqrt(2 kT (a+b)/dt). xi: the pair's noise.
+
+    Returns:
+        (s_C, s_D, s_R): conservative, dissipative and random parts.
+    """
+    inv_dd = (1.0 / d_i) * (1.0 / d_j)
+    inv_sqrt_dd = (1.0 / math.sqrt(d_i)) * (1.0 / math.sqrt(d_j))
+    return sdpd_pair_scalars(
+        r,
+        1.0 / r,
+        rdotv,
+        P_i + P_j,
+        inv_dd,
+        inv_sqrt_dd,
+        inv_h,
+        f0,
+        math.sqrt(f0),
+        c_par,
+        sig_par,
+        xi,
+    )
 
 
 @njit(inline="always", cache=True)
@@ -115,10 +158,13 @@ def compute_density(
     d,
     p,
     P,
+    inv_d,
+    inv_sqrt_d,
 ):
     """Number density by summation (self term included), Tait pressure.
 
-    Writes ``d`` [1/length^D], ``p`` [stress] and ``P = p/d^2``. Returns the
+    Writes ``d`` [1/length^D], ``p`` [stress], ``P = p/d^2``, ``1/d`` and
+    ``1/sqrt(d)`` (used by the force driver). Returns the
     number of particles whose mass density is not finite or outside
     ``[rho_min, rho_max]`` (an instability guard; integer, so deterministic).
     """
@@ -138,6 +184,8 @@ def compute_density(
             # avoids a mispredicted branch on every candidate pair
             s += lucy_w_clipped(math.sqrt(dx * dx + dy * dy + dz * dz), inv_h, w0)
         d[i] = s
+        inv_d[i] = 1.0 / s
+        inv_sqrt_d[i] = 1.0 / math.sqrt(s)
         rho = mass[i] * s
         pi = tait_pressure(rho, inv_rho0, B, pb)
         p[i] = pi
@@ -153,6 +201,8 @@ def compute_sdpd_forces(
     vel,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     frozen,
     start,
@@ -177,7 +227,8 @@ def compute_sdpd_forces(
     Args:
         pos, vel: (N,3) positions and the velocities that enter f^D
             (the predictor of the modified velocity Verlet).
-        d, P: number density and p/d^2 of each particle.
+        d, P: number density and p/d^2 of each particle; inv_d, inv_sqrt_d:
+            1/d and 1/sqrt(d) (written by ``compute_density``).
         tag: stable particle ids (keys of the pair random numbers).
         frozen: 1 for wall particles (no force computed on them).
         start, idx: CSR Verlet list.
@@ -192,6 +243,7 @@ def compute_sdpd_forces(
     n = pos.shape[0]
     c_par = a + b
     use_perp = a > 0.0
+    sqrt_f0 = math.sqrt(f0)
     for i in prange(n):
         fx = 0.0
         fy = 0.0
@@ -205,6 +257,8 @@ def compute_sdpd_forces(
             vzi = vel[i, 2]
             d_i = d[i]
             P_i = P[i]
+            id_i = inv_d[i]
+            isd_i = inv_sqrt_d[i]
             ti = tag[i]
             for k in range(start[i], start[i + 1]):
                 j = idx[k]
@@ -215,20 +269,22 @@ def compute_sdpd_forces(
                 if r2 >= h2:
                     continue
                 r = math.sqrt(r2)
+                inv_r = 1.0 / r
                 dvx = vxi - vel[j, 0] - cr * le_dv
                 dvy = vyi - vel[j, 1]
                 dvz = vzi - vel[j, 2]
                 tj = tag[j]
                 xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind)
-                s_C, s_D, s_R = sdpd_pair_central(
+                s_C, s_D, s_R = sdpd_pair_scalars(
                     r,
+                    inv_r,
                     dx * dvx + dy * dvy + dz * dvz,
-                    P_i,
-                    P[j],
-                    d_i,
-                    d[j],
+                    P_i + P[j],
+                    id_i * inv_d[j],
+                    isd_i * inv_sqrt_d[j],
                     inv_h,
                     f0,
+                    sqrt_f0,
                     c_par,
                     sig_par,
                     xi_ij,
@@ -239,7 +295,6 @@ def compute_sdpd_forces(
                 fz += s * dz
                 if use_perp:
                     x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
-                    inv_r = 1.0 / r
                     q = sdpd_pair_perp(
                         r,
                         dx * inv_r,

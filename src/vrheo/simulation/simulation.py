@@ -215,6 +215,8 @@ class Simulation:
             st.d,
             st.p,
             st.P,
+            st.inv_d,
+            st.inv_sqrt_d,
         )
         if bad:
             rho = st.mass * st.d
@@ -261,6 +263,8 @@ class Simulation:
             v,
             st.d,
             st.P,
+            st.inv_d,
+            st.inv_sqrt_d,
             st.tag,
             st.frozen,
             nl.start,

@@ -67,6 +67,8 @@ class State:
         self.d = np.zeros(n)
         self.p = np.zeros(n)
         self.P = np.zeros(n)
+        self.inv_d = np.zeros(n)
+        self.inv_sqrt_d = np.zeros(n)
         self.mass = np.ascontiguousarray(
             np.broadcast_to(np.asarray(mass, dtype=np.float64), (n,))
         ).copy()
