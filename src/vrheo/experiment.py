@@ -178,6 +178,10 @@ class Recorder:
         streaming: Callable[[np.ndarray], np.ndarray] | None,
         map_bin: float,
         random_stress: bool = False,
+        tracer: bool = False,
+        tracer_center: np.ndarray | None = None,
+        box_lengths: np.ndarray | None = None,
+        snapshot_every: int = 0,
     ) -> None:
         self.period = int(period)
         self.random_stress = bool(random_stress)
@@ -203,6 +207,16 @@ class Recorder:
         self.map_count = np.zeros(n_map)
         self.map_mass = np.zeros(n_map)
         self.map_mom = np.zeros((n_map, 3))
+        self.tracer = bool(tracer)
+        self.tracer_center = (
+            np.zeros(3) if tracer_center is None else np.array(tracer_center, float)
+        )
+        self.box_L = np.ones(3) if box_lengths is None else np.asarray(box_lengths)
+        self.snapshot_every = int(snapshot_every)
+        self.tracer_snapshots: list[np.ndarray] = []
+        self.tracer_snapshot_steps: list[int] = []
+        if self.tracer:
+            self.columns += ["tracer_D", "tracer_angle", "tracer_a", "tracer_b"]
 
     @staticmethod
     def column_names(dim: int) -> list[str]:
@@ -235,10 +249,12 @@ class Recorder:
         sigma = parts.sum(axis=0)
         if not self.random_stress:
             sigma = sigma - parts[PART_RANDOM]
-        self.rows.append(
-            [float(st.step), st.time, kT, rho, p_eos]
-            + [sigma[a, b] for a, b in _COMPONENTS[D]]
-        )
+        row = [float(st.step), st.time, kT, rho, p_eos] + [
+            sigma[a, b] for a, b in _COMPONENTS[D]
+        ]
+        if self.tracer:
+            row += self._tracer_shape(st)
+        self.rows.append(row)
         if st.step <= self.start:
             return
         # slab profiles (after equilibration)
@@ -269,6 +285,44 @@ class Recorder:
             self.map_mom[:, c] += np.bincount(
                 flat, weights=m * v[:, c], minlength=n_map
             )
+
+    def _tracer_positions(self, st) -> np.ndarray:
+        """(n_tracer, D) tracer positions about their centre, tag order.
+
+        Minimum image about the previous centre (the droplet stays compact
+        compared with the box), the centre then updated to the new mean.
+        """
+        D = self.dim
+        sel = st.typeid == 1
+        order = np.argsort(st.tag[sel])
+        x = st.pos[sel][order, :D]
+        L = self.box_L[:D]
+        d = x - self.tracer_center[:D]
+        d -= L * np.round(d / L)
+        shift = d.mean(axis=0)
+        self.tracer_center[:D] = (self.tracer_center[:D] + shift) % L
+        return d - shift
+
+    def _tracer_shape(self, st) -> list[float]:
+        """Deformation of the tracer region from its gyration tensor.
+
+        ``G = <dr dr^T>``; for a uniform ellipse the semi-axes are
+        ``a = 2 sqrt(g_1)``, ``b = 2 sqrt(g_2)`` (largest two eigenvalues) and the
+        deformation is ``D = (a - b)/(a + b)`` (Taylor); ``angle`` is the
+        orientation of the long axis to x [rad]. In planar extension about the
+        stagnation point a material circle gives ``D = tanh(eps_dot t)``.
+        """
+        d = self._tracer_positions(st)
+        if self.snapshot_every and st.step % self.snapshot_every == 0:
+            self.tracer_snapshots.append(d.copy())
+            self.tracer_snapshot_steps.append(int(st.step))
+        G = d.T @ d / max(d.shape[0], 1)
+        w, V = np.linalg.eigh(G)
+        g1, g2 = max(w[-1], 0.0), max(w[-2], 0.0)
+        a, b = 2.0 * math.sqrt(g1), 2.0 * math.sqrt(g2)
+        angle = math.atan2(V[1, -1], V[0, -1])
+        angle = (angle + math.pi / 2) % math.pi - math.pi / 2
+        return [(a - b) / (a + b) if a + b > 0 else 0.0, angle, a, b]
 
     # -- access ------------------------------------------
     def series(self) -> dict[str, np.ndarray]:
@@ -333,6 +387,9 @@ class Recorder:
                 "map/count": self.map_count,
                 "map/velocity": self.map_velocity(),
             }
+        if self.tracer and self.tracer_snapshots:
+            out["tracer/snapshots"] = np.array(self.tracer_snapshots)
+            out["tracer/steps"] = np.array(self.tracer_snapshot_steps)
         if self.streaming is not None:
             pts = np.zeros((nb, 3))
             pts[:, : self.dim] = 0.5 * (self.lo[: self.dim] + self.hi[: self.dim])
@@ -368,6 +425,16 @@ class Recorder:
             "meas/prof_samples": np.array(self.prof_samples, dtype=np.int64),
         }
         d.update({f"meas/{k}": getattr(self, k) for k in self._ARRAYS})
+        if self.tracer:
+            d["meas/tracer_center"] = self.tracer_center.copy()
+            d["meas/tracer_snapshot_steps"] = np.array(
+                self.tracer_snapshot_steps, dtype=np.int64
+            )
+            d["meas/tracer_snapshots"] = (
+                np.array(self.tracer_snapshots)
+                if self.tracer_snapshots
+                else np.zeros((0, 0, self.dim))
+            )
         return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
@@ -376,6 +443,12 @@ class Recorder:
         for name in self._ARRAYS:
             setattr(self, name, np.array(d[f"meas/{name}"], dtype=np.float64))
         self.prof_samples = int(d["meas/prof_samples"])
+        if self.tracer:
+            self.tracer_center = np.array(d["meas/tracer_center"], dtype=np.float64)
+            self.tracer_snapshot_steps = [
+                int(x) for x in np.asarray(d["meas/tracer_snapshot_steps"])
+            ]
+            self.tracer_snapshots = list(np.asarray(d["meas/tracer_snapshots"]))
 
 
 class TrajectoryOp:
@@ -497,6 +570,12 @@ class Experiment:
                 self.sim = Simulation(state, self.fluid, **sim_kw)
         lo, hi = self._measured_region()
         m = cfg.measurement
+        tracer_c = np.zeros(3)
+        if m.tracer_radius is not None:
+            tracer_c[: g.dim] = (
+                m.tracer_center if m.tracer_center is not None else cfg.box_lengths / 2
+            )
+            self._mark_tracer(tracer_c, m.tracer_radius)
         self.recorder = Recorder(
             m.sample_every,
             m.equilibration,
@@ -507,6 +586,12 @@ class Experiment:
             self.streaming,
             map_bin=0.5 * cfg.h,
             random_stress=m.random_stress,
+            tracer=m.tracer_radius is not None,
+            tracer_center=tracer_c,
+            box_lengths=self.sim.L,
+            snapshot_every=max(m.sample_every, self.derived.n_steps // 6)
+            // m.sample_every
+            * m.sample_every,
         )
         # sample before the imposition resets Omega_bc (the core is untouched)
         self.sim.add(self.recorder)
@@ -527,6 +612,23 @@ class Experiment:
         self.steps_timed = 0
 
     # -- building ------------------------------------------
+    def _mark_tracer(self, center: np.ndarray, radius: float) -> None:
+        """Type 1 for the particles within ``radius`` of ``center`` (a droplet of
+        the same fluid: only the label differs)."""
+        st = self.sim.state
+        D = st.dim
+        d = st.pos[:, :D] - center[:D]
+        L = self.sim.L[:D]
+        d -= L * np.round(d / L)
+        inside = (d**2).sum(axis=1) < radius * radius
+        if not inside.any():
+            raise ConfigError(
+                "measurement.tracer_radius",
+                radius,
+                "a radius that holds at least one particle",
+            )
+        st.typeid[inside] = 1
+
     def _box_state(self) -> State:
         cfg = self.cfg
         g = cfg.geometry
@@ -798,6 +900,16 @@ class Experiment:
                         su,
                         f"deviatoric stress; Newtonian {cmp_.predicted[a, b]:.6g}",
                     )
+        if self.recorder.tracer:
+            full = self.recorder.series()
+            out["tracer_D_final"] = {
+                "value": float(full["tracer_D"][-1]),
+                "error": float("nan"),
+                "unit": "1",
+                "n_samples": 1,
+                "description": "deformation (a-b)/(a+b) of the tracer droplet at "
+                "the last sample (planar extension: tanh(eps_dot t))",
+            }
         if self.domain is not None or self.streaming is not None:
             out.update(self._flow_metrics())
         if include_performance and self.steps_timed:

@@ -54,6 +54,14 @@ FLOWS = {
     "lees_edwards": {
         "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "method": "lees_edwards"}
     },
+    "tracer_droplet": {
+        "measurement": {
+            "equilibration": 20,
+            "sample_every": 10,
+            "bins": 4,
+            "tracer_radius": 0.6,
+        },
+    },
     "boundary_extension": {
         "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
         "flow": {"preset": "planar_extension", "epsilon_dot": 1.0, "N_u": 7},

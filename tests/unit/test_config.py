@@ -255,3 +255,25 @@ def test_nodal_velocities_checked():
     assert line.startswith("flow.nodal_velocities") and "4 corner" in line
     (line,) = problems(base(flow={"nodal_velocities": good}))
     assert line.startswith("geometry.l_bc")
+
+
+def test_tracer_droplet_deforms_in_planar_extension():
+    """A material circle at the stagnation point: a grows, b shrinks, D > 0."""
+    from vrheo.experiment import Experiment
+
+    cfg = validate_experiment(
+        base(
+            geometry={"l": 1.6, "l_bc": 1.6, "l_0": 0.8},
+            flow={"preset": "planar_extension", "epsilon_dot": 2.0},
+            run={"steps": 300, "seed": 2},
+            measurement={"tracer_radius": 0.7, "sample_every": 10, "equilibration": 0},
+        )
+    )
+    exp = Experiment(cfg)
+    assert (exp.sim.state.typeid == 1).sum() > 20
+    exp.run_to()
+    s = exp.recorder.series()
+    assert s["tracer_a"][0] == pytest.approx(0.7, rel=0.15)
+    assert s["tracer_a"][-1] > 1.3 * s["tracer_a"][0]
+    assert s["tracer_D"][-1] > 0.2
+    assert abs(s["tracer_angle"][-1]) < 0.3  # stretched along x

@@ -216,3 +216,43 @@ def flow_curve_png(
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     return _png(fig)
+
+
+def tracer_png(
+    time: np.ndarray,
+    deformation: np.ndarray,
+    snapshots: np.ndarray | None = None,
+    snapshot_times: np.ndarray | None = None,
+    eps_dot: float | None = None,
+) -> bytes:
+    """Shape of a tracer droplet over time and its deformation (paper Fig. 7a).
+
+    Left: the tracer particles (about their centre) at a few times; right:
+    ``D = (a - b)/(a + b)`` against time, with ``tanh(eps_dot t)`` (a material
+    circle at the stagnation point of planar extension) when ``eps_dot``.
+    """
+    fig, axes = _figure(2, 2, size=3.4)
+    ax = axes[0]
+    if snapshots is not None and len(snapshots):
+        for k, snap in enumerate(snapshots):
+            lab = f"t = {snapshot_times[k]:.3g}" if snapshot_times is not None else None
+            ax.plot(snap[:, 0], snap[:, 1], ".", ms=2, label=lab)
+        ax.set_aspect("equal")
+        _legend(ax)
+    ax.set_xlabel("x - x_c")
+    ax.set_ylabel("y - y_c")
+    ax.set_title("tracer droplet")
+    ax = axes[1]
+    ax.plot(time, deformation, "-", lw=1, label="measured")
+    if eps_dot:
+        ax.plot(
+            time,
+            np.tanh(abs(eps_dot) * np.asarray(time)),
+            "--",
+            color="0.4",
+            label="tanh(eps_dot t)",
+        )
+    ax.set_xlabel("time")
+    ax.set_ylabel("deformation (a-b)/(a+b)")
+    _legend(ax)
+    return _png(fig)

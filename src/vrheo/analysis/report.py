@@ -161,6 +161,7 @@ def build_report(run_dir: str | Path) -> str:
         )
     eq = int(cfg.get("measurement", {}).get("equilibration", 0))
     dim = int(cfg.get("geometry", {}).get("dim", 2))
+    series = None
     if (run_dir / SERIES_NAME).exists():
         series = read_time_series(run_dir / SERIES_NAME)
         if series and series["step"].size:
@@ -190,6 +191,24 @@ def build_report(run_dir: str | Path) -> str:
                 prof["bin_centres"], prof["trouton_input"], axis
             )
             parts.append(_img(png, "Trouton ratio profile"))
+        if "tracer/snapshots" in prof and series is not None and "tracer_D" in series:
+            parts.append("<h2>Tracer droplet</h2>")
+            flow = cfg.get("flow", {})
+            eps = (
+                flow.get("epsilon_dot")
+                if flow.get("preset") == ("planar_extension")
+                else None
+            )
+            dt = float(res.get("dt", 0.0)) or None
+            st = np.asarray(prof["tracer/steps"], dtype=float)
+            png = plots.tracer_png(
+                series["time"],
+                series["tracer_D"],
+                prof["tracer/snapshots"],
+                st * dt if dt else None,
+                eps,
+            )
+            parts.append(_img(png, "tracer droplet"))
         if "map/velocity" in prof and int(np.prod(prof["map/shape"][:2])) >= 4:
             parts.append("<h2>Velocity field of the measured region</h2>")
             png = plots.velocity_map_png(

@@ -218,6 +218,16 @@ class MeasurementConfig(BaseModel):
         "(zero mean, variance ~ 1/dt: omitted by default as an unbiased "
         "variance reduction, physics.md 7; the profiles keep every part)",
     )
+    tracer_radius: float | None = Field(
+        None,
+        gt=0,
+        description="radius of a tracer droplet [length]: the particles within "
+        "it at t = 0 get type 1 (same physics) and the shape of the region is "
+        "followed (gyration tensor, deformation (a-b)/(a+b), paper Fig. 7a)",
+    )
+    tracer_center: list[float] | None = Field(
+        None, description="centre of the tracer droplet; default the box centre"
+    )
     profile_axis: Literal["x", "y", "z"] = Field(
         "y", description="axis across which the profiles are binned"
     )
@@ -694,6 +704,25 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                 load_field_file(flow.field_file, D)
             except ConfigProblems as exc:
                 out.extend(exc.problems)
+    ms = cfg.measurement
+    if ms.tracer_center is not None and len(ms.tracer_center) != D:
+        out.append(
+            Problem(
+                "measurement.tracer_center",
+                ms.tracer_center,
+                f"{D} numbers (dim = {D})",
+            )
+        )
+    if ms.tracer_radius is not None and 2 * ms.tracer_radius >= float(
+        np.min(cfg.box_lengths)
+    ):
+        out.append(
+            Problem(
+                "measurement.tracer_radius",
+                ms.tracer_radius,
+                "a radius below half the box edge",
+            )
+        )
     if cfg.measurement.profile_axis == "z" and D == 2:
         out.append(Problem("measurement.profile_axis", "z", "x or y in 2D"))
     if cfg.units is not None:
