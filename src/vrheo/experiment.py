@@ -611,6 +611,17 @@ class Experiment:
         self.wall_time = 0.0
         self.steps_timed = 0
 
+    @classmethod
+    def from_file(cls, path, run_dir=None) -> Experiment:
+        """Load, validate and build an experiment file (the Python API).
+
+        >>> exp = Experiment.from_file("examples/simple_shear.toml")  # doctest: +SKIP
+        >>> exp.run_to(2000); exp.results()["eta_s_over_eta"]      # doctest: +SKIP
+        """
+        from .io.config import load_experiment
+
+        return cls(load_experiment(path), run_dir=run_dir)
+
     # -- building ------------------------------------------
     def _mark_tracer(self, center: np.ndarray, radius: float) -> None:
         """Type 1 for the particles within ``radius`` of ``center`` (a droplet of

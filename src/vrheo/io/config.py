@@ -30,7 +30,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from ..integrate.timestep import time_step_limits
 
@@ -167,6 +174,13 @@ class FlowConfig(BaseModel):
     buffer_kT: float | None = Field(
         None, ge=0, description="thermostat temperature of the buffer (None: free)"
     )
+
+    @model_validator(mode="after")
+    def _L_means_mixed(self) -> FlowConfig:
+        # an explicit gradient tensor is a member of the mixed family
+        if self.L is not None and self.preset == "none":
+            self.preset = "mixed"
+        return self
 
 
 class RunConfig(BaseModel):
@@ -636,7 +650,11 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
             out.append(Problem("flow.L", Lm, f"a {D} x {D} velocity-gradient tensor"))
         elif flow.preset != "mixed":
             out.append(
-                Problem("flow.preset", flow.preset, "flow.L needs preset = 'mixed'")
+                Problem(
+                    "flow.preset",
+                    flow.preset,
+                    "flow.L needs preset = 'mixed' (or no preset)",
+                )
             )
     for key in ("center", "v_c"):
         v = getattr(flow, key)
