@@ -1,0 +1,226 @@
+"""Chain statistics: end-to-end vector, gyration, orientation, bond lengths.
+
+Issue 6, physics.md section 9. For a linear chain of beads ``1..N`` (tags in
+chain order) the end-to-end vector is the sum of minimum-image bond vectors,
+``R = sum_s (r_{s+1} - r_s)`` (so chains crossing periodic / Lees-Edwards faces
+are handled), and the radius of gyration is that of the unwrapped beads,
+``Rg^2 = (1/N) sum_s |r_s - r_cm|^2``. Per sample this module reports
+
+* ``<R^2>`` (chain average) and its ratio to a reference (no-flow) value,
+* ``<Rg^2>``,
+* the orientation angle ``theta = arccos(|R . n| / R)`` in ``[0, pi/2]`` of each
+  chain to a unit direction ``n`` (flow direction in shear, principal
+  stretching direction in extension), averaged over chains (per-chain
+  ``arccos``, not ``arccos`` of an average; isotropic reference ``pi/4`` in 2D,
+  1 rad in 3D),
+* the conformation tensor ``<R R>`` (3,3) and a bond-length histogram.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit
+
+from ..errors import ConfigError
+from ..neighbors.verlet import minimum_image
+from .statistics import MeanWithError, mean_with_error, ratio_of
+
+#: isotropic reference of <theta> (2D: pi/4; 3D: <arccos|cos|> = 1 rad)
+ISOTROPIC_THETA = {2: math.pi / 4.0, 3: 1.0}
+
+
+@njit(cache=True)
+def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2):
+    """End-to-end vectors and squared gyration radii of equal-length chains.
+
+    Args:
+        pos: (N,3) positions [length]. index_of_tag: (N_tags,) rows of tags.
+        chain_tags: (n_chains, N_chain) int64 tags in chain order.
+        L, dim, le_offset: box (``minimum_image``).
+        R: (n_chains,3) out, ``R = sum`` of minimum-image bond vectors
+            ``r_{s+1} - r_s`` [length].
+        rg2: (n_chains,) out, ``Rg^2`` of the unwrapped chain [length^2].
+    """
+    nc = chain_tags.shape[0]
+    nb = chain_tags.shape[1]
+    ux = np.empty(nb)
+    uy = np.empty(nb)
+    uz = np.empty(nb)
+    for c in range(nc):
+        ux[0] = 0.0
+        uy[0] = 0.0
+        uz[0] = 0.0
+        for s in range(nb - 1):
+            i = index_of_tag[chain_tags[c, s + 1]]
+            j = index_of_tag[chain_tags[c, s]]
+            dx, dy, dz, _ = minimum_image(
+                pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2],
+                L, dim, le_offset,
+            )  # fmt: skip
+            ux[s + 1] = ux[s] + dx
+            uy[s + 1] = uy[s] + dy
+            uz[s + 1] = uz[s] + dz
+        R[c, 0] = ux[nb - 1]
+        R[c, 1] = uy[nb - 1]
+        R[c, 2] = uz[nb - 1]
+        cx = ux.mean()
+        cy = uy.mean()
+        cz = uz.mean()
+        acc = 0.0
+        for s in range(nb):
+            acc += (ux[s] - cx) ** 2 + (uy[s] - cy) ** 2 + (uz[s] - cz) ** 2
+        rg2[c] = acc / nb
+
+
+def orientation_angles(R: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Per-chain ``theta = arccos(|R . n| / |R|)`` [rad] in ``[0, pi/2]``."""
+    n = np.asarray(n, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    Rn = np.linalg.norm(R, axis=1)
+    c = np.abs(R @ n) / np.where(Rn > 0, Rn, 1.0)
+    return np.arccos(np.clip(c, 0.0, 1.0))
+
+
+def chain_snapshot(sim, chain_tags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(R (n_chains,3), Rg^2 (n_chains,))`` of the current configuration."""
+    st = sim.state
+    ct = np.ascontiguousarray(chain_tags, dtype=np.int64)
+    R = np.zeros((ct.shape[0], 3))
+    rg2 = np.zeros(ct.shape[0])
+    chain_conformations(
+        st.pos, st.index_of_tag, ct, sim.L, st.dim, sim.le_offset, R, rg2
+    )
+    return R, rg2
+
+
+def bond_lengths(sim, chain_tags: np.ndarray) -> np.ndarray:
+    """Lengths of all bonds ``(s, s+1)`` of the chains [length], flattened.
+
+    Each bond is a two-bead chain for ``chain_conformations`` (minimum image,
+    Lees-Edwards aware).
+    """
+    ct = np.asarray(chain_tags, dtype=np.int64)
+    pairs = np.stack([ct[:, :-1].ravel(), ct[:, 1:].ravel()], axis=1)
+    R, _ = chain_snapshot(sim, pairs)
+    return np.linalg.norm(R, axis=1)
+
+
+class ChainSampler:
+    """Post-step operation accumulating chain statistics every ``period`` steps.
+
+    Args:
+        chain_tags: (n_chains, N_chain) tags in chain order (``FENEBonds.chain_tags``).
+        period: sample every ``period`` steps; ``start``: first step sampled.
+        direction: unit direction ``n`` of the orientation angle (default the
+            flow direction x).
+        r2_reference: ``<R^2>`` without flow, for ``R2_ratio`` (None: unknown).
+        bond_edges: bin edges of the bond-length histogram [length]
+            (default 60 bins on ``[0, lambda_max]``, or ``[0, 1]``).
+        lambda_max: the FENE maximum bond length (default histogram range).
+
+    Series per sample (lists): ``R2`` (chain-mean ``R^2``), ``Rg2``, ``theta``
+    (chain-mean angle [rad]), ``RR`` (chain-mean ``R R``, (3,3)); ``bond_hist``
+    accumulated counts on ``bond_edges``.
+    """
+
+    def __init__(
+        self,
+        chain_tags: np.ndarray,
+        period: int = 10,
+        direction: Sequence[float] = (1.0, 0.0, 0.0),
+        r2_reference: float | MeanWithError | None = None,
+        start: int = 0,
+        bond_edges: np.ndarray | None = None,
+        lambda_max: float | None = None,
+    ) -> None:
+        ct = np.ascontiguousarray(chain_tags, dtype=np.int64)
+        if ct.ndim != 2 or ct.shape[1] < 2:
+            raise ConfigError("chain_tags", ct.shape, "(n_chains, N >= 2) tags")
+        if not (isinstance(period, int | np.integer) and period >= 1):
+            raise ConfigError("period", period, "an integer >= 1")
+        n = np.asarray(direction, dtype=np.float64).ravel()
+        if n.shape != (3,) or not np.linalg.norm(n) > 0:
+            raise ConfigError("direction", direction, "a non-zero 3-vector")
+        self.chain_tags = ct
+        self.period = int(period)
+        self.start = int(start)
+        self.direction = n / np.linalg.norm(n)
+        self.r2_reference = r2_reference
+        if bond_edges is None:
+            top = 1.0 if lambda_max is None else float(lambda_max)
+            bond_edges = np.linspace(0.0, top, 61)
+        self.bond_edges = np.asarray(bond_edges, dtype=np.float64)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self.R2: list[float] = []
+        self.Rg2: list[float] = []
+        self.theta: list[float] = []
+        self.RR: list[np.ndarray] = []
+        self.steps: list[int] = []
+        self.bond_hist = np.zeros(self.bond_edges.size - 1, dtype=np.int64)
+        self.bond_outside = 0
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples taken."""
+        return len(self.steps)
+
+    def __call__(self, sim) -> None:
+        """Sample the current configuration."""
+        if sim.state.step < self.start:
+            return
+        R, rg2 = chain_snapshot(sim, self.chain_tags)
+        self.R2.append(float(np.mean(np.einsum("ca,ca->c", R, R))))
+        self.Rg2.append(float(rg2.mean()))
+        self.theta.append(float(orientation_angles(R, self.direction).mean()))
+        self.RR.append(np.einsum("ca,cb->ab", R, R) / R.shape[0])
+        b = bond_lengths(sim, self.chain_tags)
+        h, _ = np.histogram(b, self.bond_edges)
+        self.bond_hist += h
+        self.bond_outside += int(b.size - h.sum())
+        self.steps.append(sim.state.step)
+
+    # -- results -----------------------------------------------------------------
+    def _mwe(self, series, equilibrate: bool) -> MeanWithError:
+        if not series:
+            raise RuntimeError("ChainSampler has no samples yet")
+        return mean_with_error(np.asarray(series), equilibrate=equilibrate)
+
+    def mean_R2(self, equilibrate: bool = False) -> MeanWithError:
+        """``<R^2>`` with its standard error [length^2]."""
+        return self._mwe(self.R2, equilibrate)
+
+    def mean_Rg2(self, equilibrate: bool = False) -> MeanWithError:
+        """``<Rg^2>`` with its standard error [length^2]."""
+        return self._mwe(self.Rg2, equilibrate)
+
+    def mean_theta(self, equilibrate: bool = False) -> MeanWithError:
+        """Chain-averaged orientation angle ``<theta>`` [rad]."""
+        return self._mwe(self.theta, equilibrate)
+
+    def R2_ratio(self, equilibrate: bool = False) -> MeanWithError:
+        """``<R^2> / <R^2>_ref`` (needs ``r2_reference``)."""
+        if self.r2_reference is None:
+            raise ConfigError("r2_reference", None, "the no-flow <R^2> (a number)")
+        ref = self.r2_reference
+        if not isinstance(ref, MeanWithError):
+            ref = MeanWithError(float(ref), 0.0)
+        return ratio_of(self.mean_R2(equilibrate), ref)
+
+    def conformation_tensor(self) -> np.ndarray:
+        """Time-averaged ``<R R>`` (3,3) [length^2]."""
+        if not self.RR:
+            raise RuntimeError("ChainSampler has no samples yet")
+        return np.mean(np.array(self.RR), axis=0)
+
+    def bond_length_distribution(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(centres, probability density)`` of the bond lengths."""
+        e = self.bond_edges
+        tot = self.bond_hist.sum() + self.bond_outside
+        dens = self.bond_hist / max(tot, 1) / np.diff(e)
+        return 0.5 * (e[1:] + e[:-1]), dens
