@@ -1078,8 +1078,12 @@ def _finish(exp: Experiment, run_dir, config_text: str) -> dict[str, Any]:
     return payload
 
 
-def prepare_run_dir(run_dir, overwrite: bool = False):
-    """Check that ``run_dir`` can receive a new run (does not create it)."""
+def prepare_run_dir(run_dir, overwrite: bool = False, remove: bool = True):
+    """Check that ``run_dir`` can receive a new run (does not create it).
+
+    With ``overwrite`` an existing run folder is removed (only if ``remove``;
+    else only checked, so that the caller can remove it once the new run is
+    known to build)."""
     import shutil
     from pathlib import Path
 
@@ -1097,7 +1101,8 @@ def prepare_run_dir(run_dir, overwrite: bool = False):
                 f"--overwrite refused: {run_dir} is not a vrheo run folder "
                 f"(no {MANIFEST_NAME})"
             )
-        shutil.rmtree(run_dir)
+        if remove:
+            shutil.rmtree(run_dir)
     return run_dir
 
 
@@ -1118,8 +1123,9 @@ def start_run(
     from .io.config import dumps_toml
     from .io.outputs import CONFIG_NAME, MANIFEST_NAME, provenance, write_json
 
-    run_dir = prepare_run_dir(Path(run_dir), overwrite)
-    exp = Experiment(cfg, run_dir=run_dir)  # may raise ConfigError: no folder yet
+    run_dir = prepare_run_dir(Path(run_dir), overwrite, remove=False)
+    exp = Experiment(cfg, run_dir=run_dir)  # may raise ConfigError: nothing touched
+    prepare_run_dir(run_dir, overwrite)  # the old run goes only now
     config_text = dumps_toml(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(run_dir / CONFIG_NAME, config_text)
