@@ -63,6 +63,7 @@ def test_planar_extension_trouton_four(rng):
     assert tr.covers(4.0, 4.0)
 
 
+@pytest.mark.filterwarnings("ignore:mean_with_error")
 def test_rotated_extension_needs_principal_stresses(rng):
     # gamma_x = gamma_y = e: sigma_xx = sigma_yy but sigma_1 - sigma_2 = 4 eta e
     e = 0.8

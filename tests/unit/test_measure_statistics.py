@@ -72,3 +72,12 @@ def test_ratio_and_agreement():
     assert not agree_within(MeanWithError(1.0, 0.1), MeanWithError(1.5, 0.1), 2.0)
     assert MeanWithError(3.0, 0.1).covers(3.15)
     assert not MeanWithError(3.0, 0.1).covers(3.25)
+
+
+def test_equilibration_cap_and_short_series_warning(rng):
+    # a slowly decaying series only ~5 correlation times long
+    x = ar1(rng, 500, 0.99)
+    m = mean_with_error(x, max_discard=0.5, min_n_eff=0.0)
+    assert m.t0 <= 250
+    with pytest.warns(RuntimeWarning, match="unreliable"):
+        mean_with_error(x, equilibrate=False, min_n_eff=50.0)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,8 @@ def mean_with_error(
     equilibrate: bool = True,
     t0: int | None = None,
     nskip: int = 1,
+    max_discard: float = 0.5,
+    min_n_eff: float = 10.0,
 ) -> MeanWithError:
     """Mean and standard error of a correlated time series.
 
@@ -120,6 +123,13 @@ def mean_with_error(
         equilibrate: detect and discard the equilibration part (pymbar).
         t0: first sample to use (overrides ``equilibrate``).
         nskip: stride of pymbar's equilibration scan (speed).
+        max_discard: largest fraction of the series the equilibration
+            detection may discard. On a series only a few correlation times
+            long pymbar's maximum-``N_eff`` rule can pick a ``t0`` near the end,
+            where the few remaining samples look uncorrelated and the error
+            bar is meaningless; the cap keeps at least ``1 - max_discard``.
+        min_n_eff: warn (``RuntimeWarning``) when fewer effectively
+            uncorrelated samples remain: the error bar is then unreliable.
 
     Returns:
         ``MeanWithError`` with ``sem = sqrt(g Var/n)`` over ``a[t0:]``.
@@ -128,13 +138,22 @@ def mean_with_error(
     if a.shape[0] == 0:
         raise ConfigError("series", "empty", "at least one sample")
     if t0 is None:
-        t0 = detect_equilibration(a, nskip)[0] if equilibrate else 0
+        t0 = 0
+        if equilibrate:
+            t0 = min(detect_equilibration(a, nskip)[0], int(max_discard * a.shape[0]))
     if not 0 <= t0 < a.shape[0]:
         raise ConfigError("t0", t0, f"0 <= t0 < {a.shape[0]}")
     x = a[t0:]
     n = x.shape[0]
     g = statistical_inefficiency(x)
     var = float(x.var(ddof=1)) if n > 1 else float("nan")
+    if n / g < min_n_eff and var > 0:
+        warnings.warn(
+            f"mean_with_error: only {n / g:.1f} effectively uncorrelated samples "
+            f"(n = {n}, g = {g:.3g}); the error bar is unreliable: run longer",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return MeanWithError(
         float(x.mean()),
         math.sqrt(g * var / n) if n > 1 else float("nan"),
