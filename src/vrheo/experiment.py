@@ -792,6 +792,18 @@ class Experiment:
         return name, res[name]["value"], res[name]["error"]
 
     def results(self, include_performance: bool = True) -> dict[str, Any]:
+        """Every reported quantity: ``{name: {value, error, unit, n_eff, ...}}``.
+
+        The statistics' warnings about too few uncorrelated samples are not
+        repeated at every progress update: each result carries ``n_eff``
+        (effectively independent samples, ``n / g``) instead; below 20 its
+        error bar is unreliable (``vrheo.measure.statistics``).
+        """
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return self._results(include_performance)
+
+    def _results(self, include_performance: bool = True) -> dict[str, Any]:
         """Every reported quantity: ``{name: {value, error, unit, n_samples, ...}}``.
 
         Rheology (physics.md 7, ``vrheo.measure.rheology``) uses the imposed
@@ -811,6 +823,7 @@ class Experiment:
                 "unit": unit,
                 "n_samples": int(mwe.n),
                 "statistical_inefficiency": float(mwe.g),
+                "n_eff": float(mwe.n_eff),
                 "description": doc,
             }
 

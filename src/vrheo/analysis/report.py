@@ -93,6 +93,13 @@ def _physical(v: dict[str, Any]) -> str:
     return f"{format_value(p['value'], p['error'])} {p['unit']}"
 
 
+def _samples(v: dict[str, Any]) -> str:
+    n, n_eff = v.get("n_samples", ""), v.get("n_eff")
+    if isinstance(n_eff, int | float) and math.isfinite(n_eff):
+        return f"{n} ({n_eff:.0f} independent)"
+    return str(n)
+
+
 def build_report(run_dir: str | Path) -> str:
     """The HTML text of the report of ``run_dir``."""
     run_dir = Path(run_dir)
@@ -134,7 +141,7 @@ def build_report(run_dir: str | Path) -> str:
                 format_value(v.get("value"), v.get("error")),
                 v.get("unit", ""),
                 _physical(v),
-                v.get("n_samples", ""),
+                _samples(v),
                 v.get("description", ""),
             ]
             for k, v in results.items()

@@ -176,9 +176,13 @@ def _print_results(payload: dict, run_dir: Path | None = None) -> None:
         if "physical" in v and v["physical"]["unit"]:
             p = v["physical"]
             phys = f"  [{_fmt(p['value'], p['error'])} {p['unit']}]"
+        few = ""
+        n_eff = v.get("n_eff")
+        if n_eff is not None and math.isfinite(n_eff) and n_eff < 20:
+            few = f"  (only {n_eff:.0f} independent samples: error unreliable)"
         print(
             f"  {k:<14} = {_fmt(v['value'], v['error'])} {v.get('unit', '')}"
-            f"{phys}{star}"
+            f"{phys}{star}{few}"
         )
     perf = payload.get("performance", {})
     if perf:
