@@ -196,6 +196,8 @@ def test_stress_pair_forces_equal_integrator_forces(case):
         st.vel_pred,
         st.d,
         st.P,
+        st.inv_d,
+        st.inv_sqrt_d,
         st.tag,
         st.frozen,
         nl.start,

@@ -18,7 +18,8 @@ component; the tensor is not symmetrised. Units: stress = force/length^(D-1).
 
 The pair forces are evaluated by the same scalar functions and with the same
 arguments as the integrator (``compute_sdpd_forces``: ``minimum_image``,
-``sdpd_pair_central``, ``sdpd_pair_perp``, the pair random number of the
+``sdpd_pair_scalars`` with the per-particle ``1/d`` and ``1/sqrt(d)`` of the
+state, ``sdpd_pair_perp``, the pair random number of the
 current step, velocities ``state.vel_pred``), so the stress and the dynamics
 can never disagree.
 
@@ -50,7 +51,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..neighbors.verlet import minimum_image
-from ..physics.sdpd import pair_random_vector, sdpd_pair_central, sdpd_pair_perp
+from ..physics.sdpd import pair_random_vector, sdpd_pair_perp, sdpd_pair_scalars
 from ..rng import hash_pair, noise_from_hash
 
 PART_KINETIC = 0
@@ -78,6 +79,8 @@ def pair_force_parts_at(
     vel,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     dim,
     le_dv,
@@ -95,7 +98,8 @@ def pair_force_parts_at(
     Given the minimum image ``(dx, dy, dz, cr)`` of ``r_ij`` (``r2 < h^2``),
     this is the pair body of ``physics.sdpd.compute_sdpd_forces`` exactly:
     velocity difference with the Lees-Edwards jump ``cr le_dv``, the pair
-    random number of the step, ``sdpd_pair_central`` and, for ``a > 0``,
+    random number of the step, ``sdpd_pair_scalars`` (with the state's
+    ``inv_d = 1/d``, ``inv_sqrt_d = 1/sqrt(d)``) and, for ``a > 0``,
     ``sdpd_pair_perp``.
 
     Returns:
@@ -108,15 +112,16 @@ def pair_force_parts_at(
     ti = tag[i]
     tj = tag[j]
     xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind)
-    s_C, s_D, s_R = sdpd_pair_central(
+    s_C, s_D, s_R = sdpd_pair_scalars(
         r,
+        1.0 / r,
         dx * dvx + dy * dvy + dz * dvz,
-        P[i],
-        P[j],
-        d[i],
-        d[j],
+        P[i] + P[j],
+        inv_d[i] * inv_d[j],
+        inv_sqrt_d[i] * inv_sqrt_d[j],
         inv_h,
         f0,
+        math.sqrt(f0),
         a + b,
         sig_par,
         xi_ij,
@@ -165,6 +170,8 @@ def pair_force_parts(
     vel,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     L,
     dim,
@@ -211,6 +218,8 @@ def pair_force_parts(
         vel,
         d,
         P,
+        inv_d,
+        inv_sqrt_d,
         tag,
         dim,
         le_dv,
@@ -539,6 +548,8 @@ def one_bin_pair_virial_rows(
     vel_pred,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     frozen,
     start,
@@ -641,6 +652,8 @@ def one_bin_pair_virial_rows(
                     vel_pred,
                     d,
                     P,
+                    inv_d,
+                    inv_sqrt_d,
                     tag,
                     dim,
                     le_dv,
@@ -757,6 +770,8 @@ def one_bin_pair_virial_rows(
                 vel_pred,
                 d,
                 P,
+                inv_d,
+                inv_sqrt_d,
                 tag,
                 dim,
                 le_dv,
@@ -832,6 +847,8 @@ def bin_ik_stress(
     vel_pred,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     frozen,
     start,
@@ -861,7 +878,9 @@ def bin_ik_stress(
     Args:
         pos: (N,3) positions [length], inside the box.
         vel_pred: (N,3) the velocities that entered f^D (``state.vel_pred``).
-        d, P, tag, frozen: number density, p/d^2, tags, frozen flags (N,).
+        d, P, inv_d, inv_sqrt_d, tag, frozen: number density, p/d^2, 1/d,
+            1/sqrt(d) (``state.inv_d``, ``state.inv_sqrt_d``), tags, frozen
+            flags (N,).
         start, idx: CSR Verlet list (``sim.nlist``, full or half: only
             ``j > i`` entries are used).
         L, dim, le_offset, le_dv: box (3,), dimension, Lees-Edwards offset
@@ -928,6 +947,8 @@ def bin_ik_stress(
                     vel_pred,
                     d,
                     P,
+                    inv_d,
+                    inv_sqrt_d,
                     tag,
                     dim,
                     le_dv,
@@ -1053,6 +1074,8 @@ def global_pair_virial(
     vel_pred,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     frozen,
     start,
@@ -1091,6 +1114,8 @@ def global_pair_virial(
                 vel_pred,
                 d,
                 P,
+                inv_d,
+                inv_sqrt_d,
                 tag,
                 L,
                 dim,
@@ -1132,6 +1157,8 @@ def pair_force_sums(
     vel_pred,
     d,
     P,
+    inv_d,
+    inv_sqrt_d,
     tag,
     frozen,
     start,
@@ -1172,6 +1199,8 @@ def pair_force_sums(
                 vel_pred,
                 d,
                 P,
+                inv_d,
+                inv_sqrt_d,
                 tag,
                 L,
                 dim,
@@ -1367,6 +1396,8 @@ def ik_stress_sums(
             st.vel_pred,
             st.d,
             st.P,
+            st.inv_d,
+            st.inv_sqrt_d,
             st.tag,
             st.frozen,
             start,
@@ -1388,6 +1419,8 @@ def ik_stress_sums(
             st.vel_pred,
             st.d,
             st.P,
+            st.inv_d,
+            st.inv_sqrt_d,
             st.tag,
             st.frozen,
             start,
@@ -1459,6 +1492,8 @@ def global_virial_stress(
         st.vel_pred,
         st.d,
         st.P,
+        st.inv_d,
+        st.inv_sqrt_d,
         st.tag,
         st.frozen,
         nl.start,
