@@ -136,15 +136,21 @@ def lees_edwards_viscosity(gamma_dot, edge, steps, period=2, seed=1):
     return eta, parts, samp
 
 
-def poiseuille_viscosity(g, edge, steps, period=5, seed=2):
-    """eta from a reverse-Poiseuille profile fit (20 slabs along y)."""
-    st = paper_state((edge, edge), seed)
+def poiseuille_viscosity(g, edge, steps, period=5, seed=2, edge_x=None, warm=1000):
+    """eta from a reverse-Poiseuille profile fit (20 slabs along y).
+
+    ``edge`` is the period L_y; the profile's fundamental wavenumber
+    k = 2 pi / L_y probes the SDPD viscosity at k h = 2 pi h / L_y (1.26 for
+    L_y = 4, 0.39 for L_y = 12.8); Lees-Edwards measures k = 0.
+    """
+    edge_x = edge if edge_x is None else edge_x
+    st = paper_state((edge_x, edge), seed)
     st.vel[:, 0] += reverse_poiseuille_profile(st.pos[:, 1], edge, g, 1.0, ETA)
     st.vel[:, 0] -= st.vel[:, 0].mean()
     v_max = g * edge**2 / (32 * ETA)
     sim = vr.Simulation(st, fluid(), seed=seed, v_flow=v_max)
     sim.add(ReversePoiseuilleForce(g))
-    sim.run(1000)
+    sim.run(warm)
     prof = SlabProfile(axis=1, n_bins=20, period=period, stress=False)
     sim.add(prof)
     sim.run(steps)
@@ -206,14 +212,20 @@ def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
 @pytest.mark.validation
 @pytest.mark.slow
 def test_reference_methods_long():
-    """gamma_dot = 1 LE and g = 10 RP, 40000 steps each; must agree."""
-    le, parts, _ = lees_edwards_viscosity(1.0, 4.0, 40000, period=2)
-    rp, _ = poiseuille_viscosity(10.0, 4.0, 40000)
+    """LE (8 x 8 box, gamma_dot = 1) and RP (L_y = 12.8, k h = 0.39) agree.
+
+    Small boxes are avoided on purpose: a 4 x 4 LE box reads ~3 % high and a
+    4 x 4 RP box probes k h = 1.26 (see docs/validation_stress.md).
+    """
+    le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
+    rp, _ = poiseuille_viscosity(3.0, 12.8, 40000, edge_x=2.0, warm=3000)
     RESULTS["le_gamma1_long"] = le.scaled(1 / ETA)
-    RESULTS["rp_g10_long"] = rp.scaled(1 / ETA)
-    print(f"\nLE gamma_dot=1: eta_s/eta = {le.scaled(1 / ETA)}, parts {parts / ETA}")
-    print(f"RP g=10: eta/eta_in = {rp.scaled(1 / ETA)}")
-    assert agree_within(le, rp, 2.0)
+    RESULTS["rp_g3_long"] = rp.scaled(1 / ETA)
+    print(
+        f"\nLE 8x8 gamma_dot=1: eta_s/eta = {le.scaled(1 / ETA)}, parts {parts / ETA}"
+    )
+    print(f"RP L_y=12.8 g=3: eta/eta_in = {rp.scaled(1 / ETA)}")
+    assert agree_within(le, rp, 2.0), (le, rp)
     assert le.rel_sem < 0.03 and rp.rel_sem < 0.03
 
 
