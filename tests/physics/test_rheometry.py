@@ -104,7 +104,9 @@ def check_equilibrium(samp, kts, n, kT_tol=None):
 @pytest.mark.validation
 def test_zero_flow_equilibrium_stress_is_isotropic():
     sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=6000)
-    out = check_equilibrium(samp, kts, n)
+    # kinetic part = -n kT I with the input kT (the engine's predictor
+    # lambda = 1/2 keeps kT_kin within ~0.5 % at the automatic dt)
+    out = check_equilibrium(samp, kts, n, kT_tol=0.02)
     RESULTS["equilibrium_auto_dt"] = out
     print("\nequilibrium (dt auto =", sim.dt, "):", {k: str(v) for k, v in out.items()})
 
@@ -112,8 +114,7 @@ def test_zero_flow_equilibrium_stress_is_isotropic():
 @pytest.mark.validation
 @pytest.mark.slow
 def test_zero_flow_equilibrium_kinetic_part_is_minus_n_kT_small_dt():
-    # at the paper's dt = 1e-4 the kinetic temperature is within 2 % of kT;
-    # at the automatic dt (8e-4) the integrator runs ~7 % cold (physics.md 6)
+    # at the paper's dt = 1e-4 (the kinetic temperature is within 2 % of kT)
     sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=30000, dt=1e-4, period=10)
     out = check_equilibrium(samp, kts, n, kT_tol=0.02)
     RESULTS["equilibrium_dt_1e-4"] = out
