@@ -172,7 +172,7 @@ def test_instability_names_the_step_and_cause():
 
 
 def test_box_smaller_than_kernel_is_refused():
-    with pytest.raises(vr.ConfigError, match="box.lengths"):
+    with pytest.raises(vr.ConfigError, match=r"box\.lengths"):
         make_fluid_sim(edge=1.4)
 
 
