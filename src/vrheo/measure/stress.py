@@ -35,10 +35,13 @@ Conventions:
   ``PART_DISSIPATIVE``, ``PART_RANDOM``, ``PART_BONDED``; the total is their
   sum (the random part has zero mean and may be left out as variance
   reduction, physics.md 7).
-* Parallel pattern: rows are split into a fixed number of chunks
-  (``N_CHUNKS``, independent of the thread count), each chunk accumulates
-  into its own bin buffer, and the buffers are reduced serially in chunk
-  order. The result is therefore bitwise identical for any number of threads.
+* Parallel pattern, deterministic for any thread count: a single bin (the
+  default, e.g. the core) uses ``one_bin_pair_virial_rows``, per-row sums in
+  registers reduced serially; a bin grid uses ``bin_ik_stress``, rows split
+  into a fixed number of chunks (``N_CHUNKS``, independent of the thread
+  count), one bin buffer per chunk, buffers reduced serially in chunk order.
+* The pair pass runs over a half (j > i) copy of ``sim.nlist``, cached until
+  the next list rebuild (``half_neighbor_list``).
 """
 
 from __future__ import annotations
