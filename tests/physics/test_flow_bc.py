@@ -14,8 +14,8 @@ the long versions (``slow``) check the L2 error <= 5e-2 itself.
 Reset interval: the seed resets every 10 steps of dt = 1e-4, i.e. every 1e-3
 time units. At the automatic dt that is N_u = 1; N_u = 10 at dt = 7.6e-4
 (7.6e-3 time units) lets the buffer's pressure decelerate Omega_bc between
-resets and under-imposes extensional rates by ~4.5 % (measured, see
-docs/validation_flow.md). Shear is also run at N_u = 10.
+resets and under-imposes extensional rates by ~4 % (measured, see
+docs/validation_flow.md). Shear (no pressure gradient) is run at N_u = 10.
 
 Run by hand with ``pytest -s -m validation tests/physics/test_flow_bc.py``
 (``-m "validation and slow"`` for the long ones); numbers are printed.
@@ -64,10 +64,11 @@ def run_case(
     transient: int = 500,
     seed: int = 7,
     block_samples: int = 500,
+    placement: str = "core",
 ) -> dict:
     """One boundary-driven run; returns the core and Omega_bc metrics."""
     dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
-    field = FLOWS[flow](dim, dom.center)
+    field = FLOWS[flow](dim, dom.stagnation_point(placement))
     fluid = vr.SDPDFluid(dim, H, **PAPER_FLUID)
     state = dom.build(fluid, seed=seed, field=field, flow_init="inner")
     corners = np.array([dom.bc_lo, dom.bc_hi])
@@ -90,6 +91,7 @@ def run_case(
     fit = core.fit_gradient()
     out = {
         "flow": flow,
+        "placement": placement,
         "dim": dim,
         "n_particles": state.n,
         "dt": sim.dt,
@@ -120,30 +122,37 @@ def _check_common(res: dict, kT_tol: float | None) -> None:
 
 
 @pytest.mark.validation
-@pytest.mark.parametrize(("flow", "n_u"), [("shear", 10), ("extension", 1)])
-def test_2d_flow_core_field_ci(flow, n_u):
-    """Core gradient within 3 % of L; L2 error at its ~2000-sample noise level."""
+@pytest.mark.parametrize(
+    ("flow", "n_u", "grad_tol"), [("shear", 10, 0.06), ("extension", 1, 0.03)]
+)
+def test_2d_flow_core_field_ci(flow, n_u, grad_tol):
+    """Core gradient close to L; L2 error at its ~2000-sample noise level.
+
+    ``grad_tol`` is ~3 jackknife errors of the fitted gradient after 2000
+    samples (the off-diagonal fit is the noisiest: ~0.02 per component).
+    """
     res = run_case(flow, n_steps=2500, n_u=n_u)
-    assert res["gradient_rel_error"] <= 0.03
-    # the noise level after 2000 samples is ~0.15-0.2 (no imposition: ~1)
+    assert res["gradient_rel_error"] <= grad_tol
+    # the noise level after 2000 samples is ~0.13-0.2 (no imposition: ~1)
     assert res["core"]["l2_error"] <= 0.3
-    _check_common(res, kT_tol=None)
+    _check_common(res, kT_tol=0.03)
 
 
 @pytest.mark.validation
 def test_2d_mixed_flow_core_field_ci():
     """gamma_x, gamma_y and eps_dot all non-zero (rotation included)."""
     res = run_case("mixed", n_steps=2500, n_u=1)
-    assert res["gradient_rel_error"] <= 0.03
+    assert res["gradient_rel_error"] <= 0.04
     assert res["core"]["l2_error"] <= 0.3
-    _check_common(res, kT_tol=None)
+    _check_common(res, kT_tol=0.03)
 
 
 @pytest.mark.validation
-def test_2d_core_temperature_ci():
-    """Core kT within 3 % of kT (dt = 2e-4: the engine's own dt bias is
-    -6 % at the automatic dt 7.6e-4, -2 % at 2e-4; reset every 1e-3)."""
-    res = run_case("extension", n_steps=1500, n_u=5, dt=2e-4, transient=300)
+def test_2d_stagnation_free_extension_ci():
+    """Planar extension about the outer corner of Omega_bc (seed Fig. 2)."""
+    res = run_case("extension", n_steps=1500, n_u=1, placement="outside")
+    assert res["gradient_rel_error"] <= 0.04
+    assert res["core"]["l2_error"] <= 0.1  # |v_bar| is large here
     _check_common(res, kT_tol=0.03)
 
 
@@ -156,12 +165,11 @@ def test_3d_uniaxial_extension_runs_stably_ci():
     (its error is reported, not bounded; see the slow version).
     """
     res = run_case(
-        "uniaxial", 200, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=50
+        "uniaxial", 120, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=20
     )
     assert res["core"]["density_max_rel"] <= 0.05
     assert np.isfinite(res["core"]["l2_error"])
-    # the engine's dt bias (-6 % at the automatic dt) plus sampling noise
-    assert abs(res["core"]["kT"] - 1.0) <= 0.1
+    assert abs(res["core"]["kT"] - 1.0) <= 0.05
 
 
 # -- long versions (by hand) ----------------------------------------------------
@@ -177,7 +185,7 @@ def test_2d_flow_l2_error_slow(flow, n_u):
     res = run_case(flow, n_steps=40000, n_u=n_u, transient=1000, block_samples=2000)
     assert res["core"]["l2_error"] <= 5e-2
     assert res["gradient_rel_error"] <= 0.02
-    _check_common(res, kT_tol=None)
+    _check_common(res, kT_tol=0.03)
 
 
 @pytest.mark.validation

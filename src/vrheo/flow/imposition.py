@@ -215,7 +215,7 @@ class VelocityImposition:
 
     def __call__(self, sim: object) -> None:
         """Impose (and thermostat) for the step just completed."""
-        if self.kT is None:
+        if self._cell is None:  # called without sim.add
             self.attach(sim)
         st = sim.state  # type: ignore[attr-defined]
         region = self.classify(st)
