@@ -122,52 +122,130 @@ def test_fene_dimer_mean_square_length(dim, ratio):
     assert abs(r2.mean - target) < 4 * r2.sem + 0.005 * target  # O(dt^2) bias
 
 
-# -- melts under shear (slow) ---------------------------------------------------
+# -- melts and solutions under shear (slow) --------------------------------------
 
 
-def melt_shear_run(
+def shear_measurement(
     N: int,
     gamma_dot: float,
     n_steps: int,
     seed: int = 1,
     edge: float = 4.0,
-    n_equil: int = 2000,
+    n_equil: int = 4000,
+    phi: float = 1.0,
     period: int = 20,
-):
-    """2D melt of FENE N-mers (paper fluid) under Lees-Edwards shear.
+    dt: float = 5e-4,
+) -> dict:
+    """2D FENE N-mers (paper fluid) under Lees-Edwards simple shear.
 
-    Returns ``(ChainSampler, StressSampler, sim)`` after ``n_equil`` + ``n_steps``.
+    ``N = 1``: pure solvent; ``phi = 1``: melt (``build_melt``), else solution
+    (``build_solution``). After ``n_equil`` steps, samples every ``period``
+    steps the IK stress of the whole box (bond part from
+    ``FENEBonds.pair_forces``; random virial left out, zero mean) and the
+    chain statistics. Returns a dict of ``[mean, sem, g]`` triples.
     """
+    import time
+
     from vrheo.flow.lees_edwards import LeesEdwardsSimulation
-    from vrheo.measure.stress import StressSampler
-    from vrheo.polymers import build_melt
+    from vrheo.measure.rheology import normal_stress_differences, shear_viscosity
+    from vrheo.measure.stress import PART_BONDED, PART_NAMES, StressSampler
+    from vrheo.polymers import build_melt, build_solution
 
     box = vr.Box((edge, edge))
-    st, bonds = build_melt(box, 0.2, N, seed=seed)
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
-    sim = LeesEdwardsSimulation(st, fl, gamma_dot, seed=seed, dt=5e-4)
-    sim.add(bonds)
+    bonds = None
+    if N >= 2 and phi == 1.0:
+        st, bonds = build_melt(box, 0.2, N, seed=seed)
+    elif N >= 2:
+        st, bonds = build_solution(box, 0.2, N, phi, seed=seed)
+    else:
+        pos = vr.lattice_positions(box, 0.2)
+        n = len(pos)
+        m = box.volume / n
+        st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, seed), mass=m)
+    sim = LeesEdwardsSimulation(st, fl, gamma_dot, seed=seed, dt=dt)
+    if bonds is not None:
+        sim.add(bonds)
+    t0 = time.time()
     sim.run(n_equil)
-    cs = ChainSampler(bonds.chain_tags, period=period, lambda_max=bonds.lambda_max)
     ss = StressSampler(
-        period=period, streaming=sim.streaming_velocity, bonded=bonds.pair_forces
+        period=period,
+        streaming=sim.streaming_velocity,
+        bonded=None if bonds is None else bonds.pair_forces,
     )
-    sim.add(cs)
     sim.add(ss)
+    cs = None
+    if bonds is not None:
+        cs = ChainSampler(bonds.chain_tags, period=period, lambda_max=bonds.lambda_max)
+        sim.add(cs)
     sim.run(n_steps)
-    return cs, ss, sim
+    tot = ss.total_series(include_random=False)
+    out: dict = {
+        "N": N,
+        "gd": gamma_dot,
+        "phi": phi,
+        "steps": n_steps,
+        "equil": n_equil,
+        "seed": seed,
+        "edge": edge,
+        "n_chains": 0 if bonds is None else len(bonds.chain_tags),
+    }
+
+    def mw(x):
+        return [x.mean, x.sem, x.g]
+
+    if gamma_dot != 0:
+        out["eta"] = mw(shear_viscosity(tot, gamma_dot))
+        for p, name in enumerate(PART_NAMES):
+            a = ss.series[:, p, 0, 1] / gamma_dot
+            out["eta_" + name] = mw(mean_with_error(a, equilibrate=False))
+    out["N1"] = mw(normal_stress_differences(tot)[0])
+    b = ss.series[:, PART_BONDED]
+    out["N1_bonded"] = mw(mean_with_error(b[:, 0, 0] - b[:, 1, 1], equilibrate=False))
+    if cs is not None:
+        out["R2"] = mw(cs.mean_R2())
+        out["Rg2"] = mw(cs.mean_Rg2())
+        th = cs.mean_theta()
+        out["theta_deg"] = [math.degrees(th.mean), math.degrees(th.sem), th.g]
+        out["RR"] = cs.conformation_tensor()[:2, :2].ravel().tolist()
+    out["wall_s"] = time.time() - t0
+    return out
+
+
+def _lower(a, b, n_sigma=2.0):
+    """a < b by more than n_sigma combined standard errors."""
+    return b[0] - a[0] > n_sigma * math.hypot(a[1], b[1])
 
 
 @pytest.mark.validation
 @pytest.mark.slow
-def test_melt_shear_orientation_and_stretch():
-    """<theta> below 45 deg and falling with rate; <R^2> rising with rate (N = 4)."""
-    res = {}
-    for gd in (1.0, 10.0):
-        cs, _, _ = melt_shear_run(4, gd, 20000)
-        res[gd] = (cs.mean_theta(), cs.mean_R2())
-    th1, th10 = res[1.0][0], res[10.0][0]
-    r1, r10 = res[1.0][1], res[10.0][1]
-    assert th1.mean < math.pi / 4
-    assert th10.mean + 2 * th10.sem < th1.mean - 2 * th1.sem
-    assert r10.mean - 2 * r10.sem > r1.mean + 2 * r1.sem
+def test_melt_shear_rheology_and_chain_statistics():
+    """2D melts, paper fluid (docs/validation_polymers.md, ~5 min at 1 thread).
+
+    eta(N=4) > eta(N=2) > eta_s = 3; shear thinning of N = 4 between
+    gamma_dot = 3 and 10; N1 > 0 and increasing; <theta> falls and <R^2>
+    rises with the rate.
+    """
+    solvent = 3.0
+    m2 = shear_measurement(2, 3.0, 20000)
+    m4 = shear_measurement(4, 3.0, 20000)
+    m4f = shear_measurement(4, 10.0, 20000)
+    assert _lower([solvent, 0.0], m2["eta"])
+    assert _lower(m2["eta"], m4["eta"])
+    assert _lower(m4f["eta"], m4["eta"])  # shear thinning
+    assert m4["N1"][0] > 2 * m4["N1"][1]
+    assert _lower(m4["N1"], m4f["N1"])
+    assert _lower(m4f["theta_deg"], m4["theta_deg"])
+    assert m4["theta_deg"][0] < 45.0
+    assert _lower(m4["R2"], m4f["R2"])
+
+
+if __name__ == "__main__":  # measurement driver for docs/validation_polymers.md
+    import json
+    import sys
+
+    a = sys.argv[1:]
+    kw = {"seed": 1, "edge": 4.0, "n_equil": 4000, "phi": 1.0}
+    for k, v in zip(("seed", "edge", "n_equil", "phi"), a[3:], strict=False):
+        kw[k] = type(kw[k])(v)
+    print(json.dumps(shear_measurement(int(a[0]), float(a[1]), int(a[2]), **kw)))
