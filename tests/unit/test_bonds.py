@@ -223,3 +223,23 @@ def test_defaults_and_types():
     assert (st.typeid == 1).sum() == n_chain_beads
     assert n_chain_beads == 4 * round(0.25 * st.n / 4)
     assert set(np.unique(st.typeid[st.index_of_tag[bonds.chain_tags.ravel()]])) == {1}
+
+
+def test_pair_forces_feed_the_stress_hook():
+    from vrheo.measure.stress import PART_BONDED, global_virial_stress, ik_stress
+
+    sim, bonds = _melt_sim()
+    sim.run(50)
+    st = sim.state
+    sig = global_virial_stress(sim, bonded=bonds.pair_forces)[PART_BONDED]
+    # independent: sigma_b = -(1/V) sum_b f_ij (x) r_ij, f_ij = -phi r_ij
+    i = st.index_of_tag[bonds.bonds[:, 0]]
+    j = st.index_of_tag[bonds.bonds[:, 1]]
+    r = st.box.minimum_image(st.pos[i] - st.pos[j])
+    phi = bonds.k / (1 - np.sum(r * r, axis=1) / bonds.lam2)
+    ref = np.einsum("b,ba,bc->ac", phi, r, r) / st.box.volume  # -(1/V)(-phi r r)
+    np.testing.assert_allclose(sig, ref, rtol=1e-10, atol=1e-12)
+    assert np.allclose(sig, sig.T)
+    # binned IK stress (4 x 3 bins) averages to the same bond stress
+    binned = ik_stress(sim, bins=(4, 3), bonded=bonds.pair_forces)[:, PART_BONDED]
+    np.testing.assert_allclose(binned.mean(axis=0), ref, rtol=1e-9, atol=1e-10)
