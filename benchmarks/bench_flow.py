@@ -13,7 +13,8 @@ particles), automatic dt, N_u = 10. Measured, after a warm-up that compiles:
 * ``imposition``: one ``VelocityImposition`` call at an imposition step
   (classification + field evaluation + Gaussians + reset), per step = / N_u;
 * ``sampler``: one ``FlowFieldSampler`` sample (0.5 h bins of the core);
-* ``end_to_end``: seconds per step with the imposition attached.
+* ``end_to_end``: seconds per step with the imposition attached (blocks
+  interleaved with the bare run, medians, so that machine load cancels).
 
 Target (issue 3): imposition + bookkeeping < 10 % of a step at N_u = 10.
 Writes ``benchmarks/results/bench_flow.json`` with the machine information.
@@ -66,10 +67,23 @@ def bench(dim: int, steps: int, n_u: int) -> dict:
         return sim
 
     sim = make_sim(False)
+    sim2 = make_sim(True)
     sim.run(20)  # compile / load
-    t0 = time.perf_counter()
-    sim.run(steps)
-    t_engine = (time.perf_counter() - t0) / steps
+    sim2.run(20)
+    # interleave blocks of the two runs so that a shared machine's load
+    # affects both alike; medians of the per-block times
+    block = max(10 * n_u, 50)
+    t_bare, t_bc = [], []
+    for _ in range(max(1, steps // block)):
+        t0 = time.perf_counter()
+        sim.run(block)
+        t_bare.append((time.perf_counter() - t0) / block)
+        t0 = time.perf_counter()
+        sim2.run(block)
+        t_bc.append((time.perf_counter() - t0) / block)
+    builds = (sim.nlist.n_builds, sim2.nlist.n_builds)
+    t_engine = float(np.median(t_bare))
+    t_e2e = float(np.median(t_bc))
 
     imp = VelocityImposition(f, dom, period=n_u)
     sim.add(imp)
@@ -81,12 +95,6 @@ def bench(dim: int, steps: int, n_u: int) -> dict:
     st = sim.state
     samp.sample(st.pos, st.vel, st.mass, st.d)
     t_samp = _best(lambda: samp.sample(st.pos, st.vel, st.mass, st.d), 50)
-
-    sim2 = make_sim(True)
-    sim2.run(20)
-    t0 = time.perf_counter()
-    sim2.run(steps)
-    t_e2e = (time.perf_counter() - t0) / steps
 
     n = sim.state.n
     counts = dom.counts(sim.state.pos)
@@ -104,12 +112,17 @@ def bench(dim: int, steps: int, n_u: int) -> dict:
         "region_s_per_call": t_region,
         "imposition_s_per_call": t_imp,
         "imposition_per_step_fraction": t_imp / n_u / t_engine,
+        "imposition_per_step_fraction_at_N_u_1": t_imp / t_engine,
         "region_per_step_fraction_if_every_step": t_region / t_engine,
         "sampler_s_per_sample": t_samp,
         "sampler_fraction_of_step": t_samp / t_engine,
         "end_to_end_s_per_step": t_e2e,
         "end_to_end_particle_steps_per_s": n / t_e2e,
         "end_to_end_overhead": t_e2e / t_engine - 1.0,
+        # the bare run's flow decays (no imposition), so it rebuilds its
+        # neighbour list less often: part of the end-to-end difference is the
+        # cost of a flowing system, not of the imposition
+        "neighbour_builds_bare_vs_bc": list(builds),
     }
 
 
@@ -132,7 +145,8 @@ def main() -> None:
             f"included); sampler {c['sampler_s_per_sample'] * 1e3:.3f} ms/sample "
             f"= {100 * c['sampler_fraction_of_step']:.1f} %; end-to-end "
             f"{c['end_to_end_particle_steps_per_s']:.3g} particle-steps/s "
-            f"({100 * c['end_to_end_overhead']:+.1f} %)"
+            f"({100 * c['end_to_end_overhead']:+.1f} %; neighbour-list builds "
+            f"bare/bc {c['neighbour_builds_bare_vs_bc']})"
         )
     out = {
         "benchmark": "bench_flow",
