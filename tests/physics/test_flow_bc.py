@@ -65,6 +65,7 @@ def run_case(
     seed: int = 7,
     block_samples: int = 500,
     placement: str = "core",
+    bin_size: float | None = None,
 ) -> dict:
     """One boundary-driven run; returns the core and Omega_bc metrics."""
     dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
@@ -76,10 +77,11 @@ def run_case(
     sim = vr.Simulation(state, fluid, dt=dt, seed=seed, v_flow=v_flow)
     sim.add(VelocityImposition(field, dom, period=n_u))
     core = FlowFieldSampler(
-        dom, field, period=1, start_step=transient, block_samples=block_samples
-    )
+        dom, field, bin_size=bin_size, period=1, start_step=transient,
+        block_samples=block_samples,
+    )  # fmt: skip
     bc = FlowFieldSampler(
-        dom, field, period=1, region="bc", start_step=transient,
+        dom, field, bin_size=bin_size, period=1, region="bc", start_step=transient,
         block_samples=block_samples,
     )  # fmt: skip
     sim.add(core)
@@ -158,15 +160,17 @@ def test_2d_stagnation_free_extension_ci():
 
 @pytest.mark.validation
 def test_3d_uniaxial_extension_runs_stably_ci():
-    """Tiny 3D box (l = 2h, l_bc = h, l_0 = h/2; 8000 particles), 200 steps.
+    """Tiny 3D box (l = 2h, l_bc = h, l_0 = h/2; 8000 particles), 120 steps.
 
-    Stability, density and temperature only: with m = 0.008 the thermal
-    speed is 11 per component, so the core field of 200 samples is noise
-    (its error is reported, not bounded; see the slow version).
+    Stability, density and temperature only (bins of h: 8 core bins of 64
+    particles): with m = 0.008 the thermal speed is 11 per component, so the
+    core field of 100 samples is noise (its error is reported, not bounded;
+    see the slow version).
     """
     res = run_case(
-        "uniaxial", 120, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=20
-    )
+        "uniaxial", 120, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=20,
+        bin_size=H,
+    )  # fmt: skip
     assert res["core"]["density_max_rel"] <= 0.05
     assert np.isfinite(res["core"]["l2_error"])
     assert abs(res["core"]["kT"] - 1.0) <= 0.05
