@@ -186,7 +186,10 @@ def test_3d_uniaxial_extension_runs_stably_ci():
 )
 def test_2d_flow_l2_error_slow(flow, n_u):
     """The issue's bound: core L2 error <= 5e-2 (bins 0.5h), density <= 5 %."""
-    res = run_case(flow, n_steps=40000, n_u=n_u, transient=1000, block_samples=2000)
+    # shear has the smallest |v_bar| (one component): 40000 steps gave
+    # 0.045 +- 0.004, too close to the bound; 60000 steps -> ~0.037
+    n_steps = 60000 if flow == "shear" else 40000
+    res = run_case(flow, n_steps, n_u=n_u, transient=1000, block_samples=2000)
     assert res["core"]["l2_error"] <= 5e-2
     assert res["gradient_rel_error"] <= 0.02
     _check_common(res, kT_tol=0.03)
