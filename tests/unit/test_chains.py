@@ -90,6 +90,8 @@ def test_end_to_end_and_gyration_exact():
     R, rg2 = chain_snapshot(sim, np.array([[0, 1, 2]]))
     np.testing.assert_allclose(R[0], [0.6, 0.0, 0.0], atol=1e-12)
     assert rg2[0] == pytest.approx((0.3**2 + 0 + 0.3**2) / 3)
+    _, _, com = chain_snapshot(sim, np.array([[0, 1, 2]]), with_centres=True)
+    np.testing.assert_allclose(com[0], [0.1, 1.0, 0.0], atol=1e-12)
     assert orientation_angles(R, [1, 0, 0])[0] == pytest.approx(0.0)
     assert orientation_angles(R, [0, 1, 0])[0] == pytest.approx(math.pi / 2)
 
@@ -121,3 +123,30 @@ def test_sampler_accumulates(rng):
     RR = cs.conformation_tensor()
     assert np.trace(RR) == pytest.approx(cs.R2[0])
     assert cs.R2_ratio().mean == pytest.approx(cs.R2[0] / 0.18)
+
+
+def test_sampler_region_selects_chains():
+    box = vr.Box((4.0, 4.0))
+    # chain A (centre x = 0.1, through the face) and chain B (centre x = 2.0)
+    pos = np.array(
+        [
+            [3.8, 1.0, 0],
+            [0.1, 1.0, 0],
+            [0.4, 1.0, 0],
+            [2.0, 2.0, 0],
+            [2.0, 2.5, 0],
+            [2.0, 3.0, 0],
+        ]
+    )
+    sim = _FakeSim(box, pos)
+    ct = np.array([[0, 1, 2], [3, 4, 5]])
+    cs = ChainSampler(ct, period=1, region=([1.0, 1.0, 0.0], [3.0, 3.0, 0.0]))
+    cs(sim)
+    assert cs.R2[0] == pytest.approx(1.0)  # chain B only: R = (0, 1)
+    assert cs.theta[0] == pytest.approx(math.pi / 2)
+    cs_a = ChainSampler(ct, period=1, region=([0.0, 0.0, 0.0], [0.5, 2.0, 0.0]))
+    cs_a(sim)
+    assert cs_a.R2[0] == pytest.approx(0.36)  # chain A only
+    cs_none = ChainSampler(ct, period=1, region=([3.0, 3.5, 0.0], [3.5, 4.0, 0.0]))
+    cs_none(sim)
+    assert cs_none.n_samples == 0

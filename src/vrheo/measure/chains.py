@@ -33,7 +33,7 @@ ISOTROPIC_THETA = {2: math.pi / 4.0, 3: 1.0}
 
 
 @njit(cache=True)
-def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2):
+def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2, com):
     """End-to-end vectors and squared gyration radii of equal-length chains.
 
     Args:
@@ -43,6 +43,8 @@ def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2
         R: (n_chains,3) out, ``R = sum`` of minimum-image bond vectors
             ``r_{s+1} - r_s`` [length].
         rg2: (n_chains,) out, ``Rg^2`` of the unwrapped chain [length^2].
+        com: (n_chains,3) out, centre of the unwrapped beads (first bead's
+            image; not wrapped into the box) [length].
     """
     nc = chain_tags.shape[0]
     nb = chain_tags.shape[1]
@@ -69,6 +71,10 @@ def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2
         cx = ux.mean()
         cy = uy.mean()
         cz = uz.mean()
+        i0 = index_of_tag[chain_tags[c, 0]]
+        com[c, 0] = pos[i0, 0] + cx
+        com[c, 1] = pos[i0, 1] + cy
+        com[c, 2] = pos[i0, 2] + cz
         acc = 0.0
         for s in range(nb):
             acc += (ux[s] - cx) ** 2 + (uy[s] - cy) ** 2 + (uz[s] - cz) ** 2
@@ -84,15 +90,23 @@ def orientation_angles(R: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(c, 0.0, 1.0))
 
 
-def chain_snapshot(sim, chain_tags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(R (n_chains,3), Rg^2 (n_chains,))`` of the current configuration."""
+def chain_snapshot(
+    sim, chain_tags: np.ndarray, with_centres: bool = False
+) -> tuple[np.ndarray, ...]:
+    """``(R (n_chains,3), Rg^2 (n_chains,))`` of the current configuration.
+
+    With ``with_centres`` also the chain centres wrapped into the box (n_chains,3).
+    """
     st = sim.state
     ct = np.ascontiguousarray(chain_tags, dtype=np.int64)
     R = np.zeros((ct.shape[0], 3))
     rg2 = np.zeros(ct.shape[0])
+    com = np.zeros((ct.shape[0], 3))
     chain_conformations(
-        st.pos, st.index_of_tag, ct, sim.L, st.dim, sim.le_offset, R, rg2
+        st.pos, st.index_of_tag, ct, sim.L, st.dim, sim.le_offset, R, rg2, com
     )
+    if with_centres:
+        return R, rg2, st.box.wrap(com)
     return R, rg2
 
 
@@ -120,6 +134,10 @@ class ChainSampler:
         bond_edges: bin edges of the bond-length histogram [length]
             (default 60 bins on ``[0, lambda_max]``, or ``[0, 1]``).
         lambda_max: the FENE maximum bond length (default histogram range).
+        region: optional ``(lo, hi)`` (3-vectors) or an object with ``lo`` /
+            ``hi``: only chains whose centre lies in ``[lo, hi)`` (first D
+            axes) enter a sample, e.g. the core of a boundary-driven flow;
+            samples with no chain inside are skipped.
 
     Series per sample (lists): ``R2`` (chain-mean ``R^2``), ``Rg2``, ``theta``
     (chain-mean angle [rad]), ``RR`` (chain-mean ``R R``, (3,3)); ``bond_hist``
@@ -135,6 +153,7 @@ class ChainSampler:
         start: int = 0,
         bond_edges: np.ndarray | None = None,
         lambda_max: float | None = None,
+        region: object = None,
     ) -> None:
         ct = np.ascontiguousarray(chain_tags, dtype=np.int64)
         if ct.ndim != 2 or ct.shape[1] < 2:
@@ -153,6 +172,13 @@ class ChainSampler:
             top = 1.0 if lambda_max is None else float(lambda_max)
             bond_edges = np.linspace(0.0, top, 61)
         self.bond_edges = np.asarray(bond_edges, dtype=np.float64)
+        if region is not None and hasattr(region, "lo"):
+            region = (region.lo, region.hi)
+        self.region = (
+            None
+            if region is None
+            else tuple(np.asarray(b, dtype=np.float64).ravel() for b in region)
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -174,12 +200,20 @@ class ChainSampler:
         """Sample the current configuration."""
         if sim.state.step < self.start:
             return
-        R, rg2 = chain_snapshot(sim, self.chain_tags)
+        ct = self.chain_tags
+        R, rg2, com = chain_snapshot(sim, ct, with_centres=True)
+        if self.region is not None:
+            d = sim.state.dim
+            lo, hi = self.region
+            inside = np.all((com[:, :d] >= lo[:d]) & (com[:, :d] < hi[:d]), axis=1)
+            if not inside.any():
+                return
+            R, rg2, ct = R[inside], rg2[inside], ct[inside]
         self.R2.append(float(np.mean(np.einsum("ca,ca->c", R, R))))
         self.Rg2.append(float(rg2.mean()))
         self.theta.append(float(orientation_angles(R, self.direction).mean()))
         self.RR.append(np.einsum("ca,cb->ab", R, R) / R.shape[0])
-        b = bond_lengths(sim, self.chain_tags)
+        b = bond_lengths(sim, ct)
         h, _ = np.histogram(b, self.bond_edges)
         self.bond_hist += h
         self.bond_outside += int(b.size - h.sum())

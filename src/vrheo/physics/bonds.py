@@ -137,7 +137,7 @@ def fene_pair_forces(
 
 @njit(cache=True)
 def bond_vectors(pos, index_of_tag, bonds, L, dim, le_offset, out):
-    """Minimum-image bond vectors ``r_a - r_b`` of ``bonds`` (M,2) into ``out`` (M,3)."""
+    """Minimum-image bond vectors ``r_a - r_b`` of ``bonds`` (M,2) into ``out``."""
     for b in range(bonds.shape[0]):
         i = index_of_tag[bonds[b, 0]]
         j = index_of_tag[bonds[b, 1]]
