@@ -593,6 +593,7 @@ class Experiment:
             // m.sample_every
             * m.sample_every,
         )
+        self.walls = self._freeze_walls()
         # sample before the imposition resets Omega_bc (the core is untouched)
         self.sim.add(self.recorder)
         if imposition is not None:
@@ -639,6 +640,54 @@ class Experiment:
                 "a radius that holds at least one particle",
             )
         st.typeid[inside] = 1
+
+    def _freeze_walls(self) -> list:
+        """Freeze the walls of ``geometry.walls`` after a free-fluid run."""
+        g = self.cfg.geometry
+        if not g.walls:
+            return []
+        from .flow.walls import (
+            BoxRegion,
+            HalfSpace,
+            Slab,
+            Wall,
+            WallReflection,
+            freeze_walls,
+        )
+
+        walls = []
+        for k, w in enumerate(g.walls):
+            axis = AXES[w.axis]
+            if axis >= g.dim:
+                raise ConfigError(
+                    f"geometry.walls[{k}].axis", w.axis, f"an axis of {g.dim}D"
+                )
+            if w.kind == "slab":
+                region = Slab(axis, w.lo[0], w.hi[0])
+            elif w.kind == "half_space":
+                region = HalfSpace(axis, w.position, w.side)
+            else:
+                if len(w.lo) != g.dim:
+                    raise ConfigError(
+                        f"geometry.walls[{k}].lo",
+                        w.lo,
+                        f"{g.dim} values (one per axis)",
+                    )
+                region = BoxRegion(tuple(w.lo), tuple(w.hi))
+            walls.append(Wall(region, tuple(w.velocity), f"geometry.walls[{k}]"))
+        # the wall run is preparation: the experiment's clock starts afterwards.
+        # It draws its noise from a derived seed, so that restarting the step
+        # counter does not replay the same random numbers.
+        seed = self.sim.seed
+        self.sim.seed = (seed + 0x5EED_0F_3A11) % 2**63
+        try:
+            freeze_walls(self.sim, walls, equilibrate_steps=g.wall_equilibration)
+        finally:
+            self.sim.seed = seed
+        self.sim.state.step = 0
+        self.sim.state.time = 0.0
+        self.sim.add(WallReflection(walls))
+        return walls
 
     def _box_state(self) -> State:
         cfg = self.cfg

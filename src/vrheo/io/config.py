@@ -83,6 +83,81 @@ class FluidConfig(BaseModel):
     )
 
 
+class WallConfig(BaseModel):
+    """A wall of frozen particles (physics.md 8; vrheo.flow.walls).
+
+    The particles inside the region are frozen after ``equilibrate_steps`` of
+    free fluid (the wall keeps the fluid's random structure), move with
+    ``velocity`` and reflect fluid particles that enter (bounce-back).
+    """
+
+    model_config = _STRICT
+
+    kind: Literal["slab", "half_space", "box"] = Field(
+        description="region: 'slab' (lo <= x_axis < hi), 'half_space' "
+        "(x_axis < position, or >= with side = 'above'), 'box' (lo <= x < hi)"
+    )
+    axis: Literal["x", "y", "z"] = Field(
+        "y", description="normal axis of a slab or half-space"
+    )
+    lo: list[float] | None = Field(
+        None, description="slab: [lo]; box: lower corner, one value per axis [length]"
+    )
+    hi: list[float] | None = Field(
+        None, description="slab: [hi]; box: upper corner, one value per axis [length]"
+    )
+    position: float | None = Field(None, description="half-space face [length]")
+    side: Literal["below", "above"] = Field(
+        "below", description="which side of the face the half-space fills"
+    )
+    velocity: list[float] = Field(
+        [0.0, 0.0, 0.0], description="wall velocity [length/time] (0: rigid wall)"
+    )
+
+    @field_validator("lo", "hi", mode="before")
+    @classmethod
+    def _scalar_list(cls, v: Any) -> Any:
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            return [float(v)]
+        if isinstance(v, list):
+            return [
+                float(x) if isinstance(x, int) and not isinstance(x, bool) else x
+                for x in v
+            ]
+        return v
+
+    @field_validator("velocity", mode="before")
+    @classmethod
+    def _floats(cls, v: Any) -> Any:
+        if isinstance(v, list):
+            return [
+                float(x) if isinstance(x, int) and not isinstance(x, bool) else x
+                for x in v
+            ]
+        return v
+
+    @model_validator(mode="after")
+    def _complete(self) -> WallConfig:
+        if self.kind == "slab" and (
+            self.lo is None
+            or self.hi is None
+            or len(self.lo) != 1
+            or len(self.hi) != 1
+            or not self.hi[0] > self.lo[0]
+        ):
+            raise ValueError("a slab needs lo = [a] and hi = [b] with b > a")
+        if self.kind == "half_space" and self.position is None:
+            raise ValueError("a half_space needs position")
+        if self.kind == "box" and (
+            self.lo is None
+            or self.hi is None
+            or len(self.lo) != len(self.hi)
+            or any(b <= a for a, b in zip(self.lo, self.hi, strict=True))
+        ):
+            raise ValueError("a box needs lo and hi of the same length with hi > lo")
+        return self
+
+
 class GeometryConfig(BaseModel):
     """Domain: core l, boundary-condition shell l_bc, buffer l_0 (physics.md 8)."""
 
@@ -99,6 +174,12 @@ class GeometryConfig(BaseModel):
     dx: float = Field(0.2, gt=0, description="lattice spacing [length]; m = rho0 dx^D")
     lattice: Literal["square", "hexagonal", "cubic", "fcc"] | None = Field(
         None, description="initial lattice (default square in 2D, cubic in 3D)"
+    )
+    walls: list[WallConfig] = Field(
+        [], description="walls of frozen particles ([[geometry.walls]] tables)"
+    )
+    wall_equilibration: int = Field(
+        1000, ge=0, description="steps of free fluid before the walls are frozen"
     )
 
     @field_validator("l", mode="before")
