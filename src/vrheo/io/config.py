@@ -83,6 +83,17 @@ class FluidConfig(BaseModel):
     )
 
 
+def _float_list(v: Any) -> Any:
+    """A number -> [number]; ints in a list -> floats (the schema is strict)."""
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return [float(v)]
+    if isinstance(v, list):
+        return [
+            float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v
+        ]
+    return v
+
+
 class WallConfig(BaseModel):
     """A wall of frozen particles (physics.md 8; vrheo.flow.walls).
 
@@ -114,27 +125,10 @@ class WallConfig(BaseModel):
         [0.0, 0.0, 0.0], description="wall velocity [length/time] (0: rigid wall)"
     )
 
-    @field_validator("lo", "hi", mode="before")
+    @field_validator("lo", "hi", "velocity", mode="before")
     @classmethod
     def _scalar_list(cls, v: Any) -> Any:
-        if isinstance(v, int | float) and not isinstance(v, bool):
-            return [float(v)]
-        if isinstance(v, list):
-            return [
-                float(x) if isinstance(x, int) and not isinstance(x, bool) else x
-                for x in v
-            ]
-        return v
-
-    @field_validator("velocity", mode="before")
-    @classmethod
-    def _floats(cls, v: Any) -> Any:
-        if isinstance(v, list):
-            return [
-                float(x) if isinstance(x, int) and not isinstance(x, bool) else x
-                for x in v
-            ]
-        return v
+        return _float_list(v)
 
     @model_validator(mode="after")
     def _complete(self) -> WallConfig:
@@ -185,14 +179,7 @@ class GeometryConfig(BaseModel):
     @field_validator("l", mode="before")
     @classmethod
     def _scalar_to_list(cls, v: Any) -> Any:
-        if isinstance(v, int | float) and not isinstance(v, bool):
-            return [float(v)]
-        if isinstance(v, list):
-            return [
-                float(x) if isinstance(x, int) and not isinstance(x, bool) else x
-                for x in v
-            ]
-        return v
+        return _float_list(v)
 
 
 class FlowConfig(BaseModel):
