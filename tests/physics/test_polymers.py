@@ -240,11 +240,96 @@ def test_melt_shear_rheology_and_chain_statistics():
     assert _lower(m4["R2"], m4f["R2"])
 
 
+def extension_measurement(
+    N: int,
+    eps_dot: float,
+    n_steps: int,
+    seed: int = 1,
+    n_equil: int = 2000,
+    period: int = 20,
+    dt: float = 5e-4,
+) -> dict:
+    """2D melt of FENE N-mers in planar extension by the flow-BC scheme.
+
+    ``FlowDomain(l = 4h, l_bc = 2h, l_0 = 3.75h)`` (12.4 x 12.4, 3844
+    particles), stagnation point at the core centre, velocity imposition in
+    Omega_bc every 10 steps, chains placed on the whole lattice (``N = 1``:
+    solvent). Samples the IK stress of the core (bond part included) and the
+    statistics of the chains whose centre is in the core, orientation to the
+    stretching direction x. ``eta_E = (sigma_xx - sigma_yy)/eps_dot``.
+    """
+    import time
+
+    from vrheo.flow.domain import FlowDomain
+    from vrheo.flow.fields import planar_extension
+    from vrheo.flow.imposition import VelocityImposition
+    from vrheo.geometry.chains import chain_bonds, place_chains
+    from vrheo.measure.rheology import planar_extensional_viscosity
+    from vrheo.measure.stress import StressSampler
+    from vrheo.polymers import FENEBonds, default_fene_parameters
+
+    H = 0.8
+    dom = FlowDomain(4 * H, 2 * H, 3.75 * H, 0.2, 2)
+    field = planar_extension(eps_dot, dim=2, x_c=dom.stagnation_point("core"))
+    fl = vr.SDPDFluid(2, H, rho0=1.0, c=80.0, eta=3.0, kT=1.0)
+    st = dom.build(fl, seed=seed, field=field, flow_init="inner")
+    bonds = None
+    if N >= 2:
+        ch = place_chains(st.pos, dom.box, N, st.n // N, seed)
+        st.typeid[ch.ravel()] = 1
+        b, cob = chain_bonds(st.tag[ch])
+        k, lam = default_fene_parameters(H, 1.0)
+        bonds = FENEBonds(b, k, lam, cob, chain_tags=st.tag[ch])
+    corners = np.array([dom.bc_lo, dom.bc_hi])
+    v_flow = float(np.abs(field(corners)).max())
+    sim = vr.Simulation(st, fl, dt=dt, seed=seed, v_flow=v_flow)
+    sim.add(VelocityImposition(field, dom, period=10))
+    if bonds is not None:
+        sim.add(bonds)
+    t0 = time.time()
+    core = (dom.core_lo, dom.core_hi)
+    ss = StressSampler(
+        region=core,
+        period=period,
+        streaming=field,
+        start=n_equil,
+        bonded=None if bonds is None else bonds.pair_forces,
+    )
+    sim.add(ss)
+    cs = None
+    if bonds is not None:
+        cs = ChainSampler(
+            bonds.chain_tags,
+            period=period,
+            region=core,
+            direction=(1, 0, 0),
+            lambda_max=bonds.lambda_max,
+            start=n_equil,
+        )
+        sim.add(cs)
+    sim.run(n_equil + n_steps)
+    out: dict = {"N": N, "eps": eps_dot, "n": st.n, "steps": n_steps, "seed": seed}
+    e = planar_extensional_viscosity(ss.total_series(include_random=False), eps_dot)
+    out["eta_E"] = [e.mean, e.sem, e.g]
+    if cs is not None:
+        r = cs.mean_R2()
+        out["R2"] = [r.mean, r.sem, r.g]
+        th = cs.mean_theta()
+        out["theta_deg"] = [math.degrees(th.mean), math.degrees(th.sem), th.g]
+    out["wall_s"] = time.time() - t0
+    return out
+
+
 if __name__ == "__main__":  # measurement driver for docs/validation_polymers.md
     import json
     import sys
 
     a = sys.argv[1:]
+    if a[0] == "extension":  # extension N EPS_DOT N_STEPS [SEED]
+        seed = int(a[4]) if len(a) > 4 else 1
+        res = extension_measurement(int(a[1]), float(a[2]), int(a[3]), seed=seed)
+        print(json.dumps(res))
+        sys.exit(0)
     kw = {"seed": 1, "edge": 4.0, "n_equil": 4000, "phi": 1.0}
     for k, v in zip(("seed", "edge", "n_equil", "phi"), a[3:], strict=False):
         kw[k] = type(kw[k])(v)
