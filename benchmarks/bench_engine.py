@@ -2,8 +2,8 @@
 
 Usage::
 
-    python benchmarks/bench_engine.py            # 2D N~1e4, 4e4; 3D N~3e4; 1 and 2 threads
-    python benchmarks/bench_engine.py --scaling  # adds 2D N~1e5, 1e6 (cost per particle-step)
+    python benchmarks/bench_engine.py            # 2D N~1e4, 4e4; 3D N~3e4; 1, 2 threads
+    python benchmarks/bench_engine.py --scaling  # adds 2D N~1e5, 1e6
     python benchmarks/bench_engine.py --noise gaussian
 
 Each case runs in a fresh subprocess (so ``NUMBA_NUM_THREADS`` and the peak

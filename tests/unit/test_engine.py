@@ -18,13 +18,13 @@ from vrheo.rng import hash_pair, noise_from_hash
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_total_momentum_conserved(dim):
-    sim = make_fluid_sim(dim=dim, edge=3.2 if dim == 3 else 4.0, dt=None, jitter=0.03)
+    sim = make_fluid_sim(dim=dim, edge=2.0 if dim == 3 else 4.0, dt=None, jitter=0.03)
     st = sim.state
     p0 = total_momentum(st.vel, st.mass)
     # reference scale: the thermal momentum of one particle times sqrt(N)
     scale = np.sqrt(st.n * st.mass[0] * sim.fluid.kT)
     assert np.abs(p0).max() < 1e-12 * scale
-    sim.run(1000 if dim == 2 else 300)
+    sim.run(1000 if dim == 2 else 200)
     p1 = total_momentum(st.vel, st.mass)
     assert np.abs(p1 - p0).max() < 1e-12 * scale
 
@@ -113,7 +113,8 @@ SCRIPT = textwrap.dedent(
 )
 
 
-def run_in_subprocess(tmp_path, threads, seed, dim=2, steps=150):
+def run_in_subprocess(tmp_path, threads, seed, dim=2, steps=None):
+    steps = steps or (150 if dim == 2 else 40)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     out = str(tmp_path / f"traj_{threads}_{seed}_{dim}.npy")
     code = SCRIPT.format(

@@ -10,7 +10,6 @@ from vrheo.flow.walls import (
     HalfSpace,
     MaskRegion,
     Slab,
-    Wall,
     WallPenetrationCheck,
     WallReflection,
     channel_walls,
@@ -58,7 +57,7 @@ def test_mask_region_and_shape_check():
     p = np.array([[0.5, 0, 0], [2.0, 0, 0]])
     assert list(r.contains(p, L)) == [True, False]
     bad = MaskRegion(lambda p: np.ones(3, dtype=bool))
-    with pytest.raises(vr.ConfigError, match="wall.mask"):
+    with pytest.raises(vr.ConfigError, match=r"wall\.mask"):
         bad.contains(p, L)
 
 
