@@ -15,7 +15,7 @@ Reset interval: the seed resets every 10 steps of dt = 1e-4, i.e. every 1e-3
 time units. At the automatic dt that is N_u = 1; N_u = 10 at dt = 7.6e-4
 (7.6e-3 time units) lets the buffer's pressure decelerate Omega_bc between
 resets and under-imposes extensional rates by ~4 % (measured, see
-docs/validation_flow.md). Shear (no pressure gradient) is run at N_u = 10.
+docs/validation.md). Shear (no pressure gradient) is run at N_u = 10.
 
 Run by hand with ``pytest -s -m validation tests/physics/test_flow_bc.py``
 (``-m "validation and slow"`` for the long ones); numbers are printed.

@@ -220,7 +220,7 @@ def _lower(a, b, n_sigma=2.0):
 @pytest.mark.validation
 @pytest.mark.slow
 def test_melt_shear_rheology_and_chain_statistics():
-    """2D melts, paper fluid (docs/validation_polymers.md, ~5 min at 1 thread).
+    """2D melts, paper fluid (docs/validation.md, ~5 min at 1 thread).
 
     eta(N=4) > eta(N=2) > eta_s = 3; shear thinning of N = 4 between
     gamma_dot = 3 and 10; N1 > 0 and increasing; <theta> falls and <R^2>
@@ -320,7 +320,7 @@ def extension_measurement(
     return out
 
 
-if __name__ == "__main__":  # measurement driver for docs/validation_polymers.md
+if __name__ == "__main__":  # measurement driver for docs/validation.md
     import json
     import sys
 

@@ -5,7 +5,7 @@ Paper fluid: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1, pb = 0,
 automatic dt (physics.md 6). The stress is the IK stress of
 ``vrheo.measure.stress`` (without the random virial, an unbiased variance
 reduction: physics.md 7); error bars are standard errors from the statistical
-inefficiency of each series (pymbar). Numbers and commands: docs/validation_stress.md.
+inefficiency of each series (pymbar). Numbers and commands: docs/validation.md.
 
 CI set: ``pytest -m "validation and not slow" tests/physics/test_rheometry.py``;
 long ones: ``pytest -m slow tests/physics/test_rheometry.py -s``.
@@ -216,7 +216,7 @@ def test_reference_methods_long():
     """LE (8 x 8 box, gamma_dot = 1) and RP (L_y = 12.8, k h = 0.39) agree.
 
     Small boxes are avoided on purpose: a 4 x 4 LE box reads ~3 % high and a
-    4 x 4 RP box probes k h = 1.26 (see docs/validation_stress.md).
+    4 x 4 RP box probes k h = 1.26 (see docs/validation.md).
     """
     le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
     rp, _ = poiseuille_viscosity(3.0, 12.8, 40000, edge_x=2.0, warm=3000)
