@@ -102,9 +102,9 @@ def main() -> None:
     )
     args = ap.parse_args()
     # (dim, box edge, steps): N = (edge/0.2)^dim
-    cases = [(2, 20.0, 400), (2, 40.0, 200), (3, 6.2, 60)]
+    cases = [(2, 20.0, 400), (2, 40.0, 200), (3, 6.2, 100)]
     if args.scaling:
-        cases += [(2, 63.2, 60), (2, 200.0, 12)]
+        cases += [(2, 63.2, 100), (2, 200.0, 40)]
     records = []
     for threads in [int(t) for t in args.threads.split(",")]:
         for dim, edge, steps in cases:

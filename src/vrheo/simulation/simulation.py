@@ -61,7 +61,7 @@ class Simulation:
         fluid: the SDPD fluid (kernel support, EOS, viscosity, kT).
         dt: time step; ``None`` picks the recommended step of physics.md 6.
         seed: seed of the counter-based random numbers (any int >= 0).
-        skin: Verlet-list skin [length]; default: about 30 steps of the
+        skin: Verlet-list skin [length]; default: about 10 steps of the
             fastest thermal particles between rebuilds, within [0.1 h, 0.3 h].
         v_flow: the largest imposed flow speed, used for the dt limits.
         force_dt: accept a dt above the stability limit.
@@ -128,10 +128,11 @@ class Simulation:
             )
         self.dt = float(dt)
         if skin is None:
-            # about 30 steps between rebuilds for the fastest thermal particles,
-            # within [0.1 h, 0.3 h] (benchmarked: 0.1 h is best at dt = 1e-4)
+            # about 10 steps between rebuilds for the fastest thermal particles,
+            # within [0.1 h, 0.3 h]; benchmarked (docs/performance.md): 0.1 h is
+            # best at dt = 1e-4 in 2D and 3D, 0.3 h at dt = 8e-4 in 2D
             v_fast = self.v_flow + 3.0 * math.sqrt(fluid.kT / m_min)
-            skin = min(max(2.0 * 30 * self.dt * v_fast, 0.1 * fluid.h), 0.3 * fluid.h)
+            skin = min(max(2.0 * 10 * self.dt * v_fast, 0.1 * fluid.h), 0.3 * fluid.h)
         self.skin = float(skin)
         if self.skin < 0:
             raise ConfigError("skin", skin, "a skin >= 0")
