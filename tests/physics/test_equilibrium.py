@@ -45,6 +45,9 @@ def test_equipartition_and_uniform_density(dim, edge, steps, noise):
     s_k = sk.mean()
     s_err = sk.mean(axis=1).std(ddof=1) / np.sqrt(sk.shape[0])
     print(f"  S(k_min) = {s_k:.4g} +- {s_err:.2g}, kT/(m c^2) = {s0:.4g}")
-    assert 0.6 * s0 < s_k < 1.7 * s0
+    # in the 2.4^3 box (3D) the smallest k has k h = 2.1, beyond the
+    # long-wavelength limit, where S(k) rises above S(0): a looser upper bound
+    kh = 2 * np.pi / edge * sim.fluid.h
+    assert 0.6 * s0 < s_k < (1.7 if kh < 1.5 else 2.5) * s0
     rho = sim.state.mass * sim.state.d
     assert abs(rho.mean() - 1.0) < 0.03
