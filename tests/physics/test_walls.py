@@ -20,7 +20,6 @@ from vrheo.flow.walls import (
 )
 from vrheo.measure.profiles import SlabProfile
 from vrheo.measure.rheology import shear_viscosity
-from vrheo.measure.statistics import mean_with_error
 from vrheo.measure.stress import StressSampler
 
 LX, H, W = 4.0, 4.0, 1.0
@@ -125,7 +124,8 @@ def test_poiseuille_flow_in_walled_channel():
     # error bar: the fitted curvature per block of the time series
     blocks = np.array_split(vs, 8)
     etas = np.array([eta_of(b.mean(axis=0))[0] for b in blocks])
-    err = mean_with_error(etas).sem
+    # 8 blocks of 1500 steps: independent, plain standard error of their mean
+    err = etas.std(ddof=1) / np.sqrt(len(etas))
     fit = np.polyval(coef, y[inner])
     resid = vs.mean(axis=0)[inner] - fit
     print(
