@@ -66,7 +66,7 @@ def test_transverse_current_autocorrelation_recovers_eta():
     sim.run(1000)
     sampler = TransverseCurrentSampler(modes=(1, 2), period=10)
     sim.add(sampler)
-    sim.run(400_000)
+    sim.run(200_000)  # ~5 min on 2 cores; measured eta = 2.97 +- 0.25 (n = 1)
     res = transverse_viscosity(sampler, rho=1.0, kT=1.0, n_blocks=8)
     for r in res:
         print(
