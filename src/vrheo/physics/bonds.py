@@ -49,6 +49,25 @@ def fene_energy(r2, k, lam2):
     return -0.5 * k * lam2 * np.log(1.0 - r2 / lam2)
 
 
+@njit(inline="always", cache=True)
+def _bond_vector(b, pos, index_of_tag, bonds, L, dim, le_offset):
+    """Rows ``(i, j)`` of bond ``b`` and its minimum-image ``r_ij``, ``r^2``."""
+    i = index_of_tag[bonds[b, 0]]
+    j = index_of_tag[bonds[b, 1]]
+    rx, ry, rz, _ = minimum_image(
+        pos[i, 0],
+        pos[i, 1],
+        pos[i, 2],
+        pos[j, 0],
+        pos[j, 1],
+        pos[j, 2],
+        L,
+        dim,
+        le_offset,
+    )
+    return i, j, rx, ry, rz, rx * rx + ry * ry + rz * rz
+
+
 @njit(cache=True)
 def add_fene_forces(pos, index_of_tag, bonds, k, lam2, L, dim, le_offset, force):
     """Add the FENE bond forces to ``force`` and return (status, energy).
@@ -69,20 +88,9 @@ def add_fene_forces(pos, index_of_tag, bonds, k, lam2, L, dim, le_offset, force)
     """
     energy = 0.0
     for b in range(bonds.shape[0]):
-        i = index_of_tag[bonds[b, 0]]
-        j = index_of_tag[bonds[b, 1]]
-        rx, ry, rz, _ = minimum_image(
-            pos[i, 0],
-            pos[i, 1],
-            pos[i, 2],
-            pos[j, 0],
-            pos[j, 1],
-            pos[j, 2],
-            L,
-            dim,
-            le_offset,
+        i, j, rx, ry, rz, r2 = _bond_vector(
+            b, pos, index_of_tag, bonds, L, dim, le_offset
         )
-        r2 = rx * rx + ry * ry + rz * rz
         if not r2 < lam2:  # also catches NaN
             return b, energy
         phi = fene_force_factor(r2, k, lam2)
@@ -110,21 +118,10 @@ def fene_pair_forces(
         status ``BONDS_OK`` (-1) or the index of the first over-stretched bond.
     """
     for b in range(bonds.shape[0]):
-        i = index_of_tag[bonds[b, 0]]
-        j = index_of_tag[bonds[b, 1]]
-        rx, ry, rz, _ = minimum_image(
-            pos[i, 0],
-            pos[i, 1],
-            pos[i, 2],
-            pos[j, 0],
-            pos[j, 1],
-            pos[j, 2],
-            L,
-            dim,
-            le_offset,
+        i, j, rx, ry, rz, r2 = _bond_vector(
+            b, pos, index_of_tag, bonds, L, dim, le_offset
         )
-        r2 = rx * rx + ry * ry + rz * rz
-        if not r2 < lam2:
+        if not r2 < lam2:  # also catches NaN
             return b
         phi = fene_force_factor(r2, k, lam2)
         i_rows[b] = i
@@ -139,18 +136,8 @@ def fene_pair_forces(
 def bond_vectors(pos, index_of_tag, bonds, L, dim, le_offset, out):
     """Minimum-image bond vectors ``r_a - r_b`` of ``bonds`` (M,2) into ``out``."""
     for b in range(bonds.shape[0]):
-        i = index_of_tag[bonds[b, 0]]
-        j = index_of_tag[bonds[b, 1]]
-        rx, ry, rz, _ = minimum_image(
-            pos[i, 0],
-            pos[i, 1],
-            pos[i, 2],
-            pos[j, 0],
-            pos[j, 1],
-            pos[j, 2],
-            L,
-            dim,
-            le_offset,
+        _, _, rx, ry, rz, _ = _bond_vector(
+            b, pos, index_of_tag, bonds, L, dim, le_offset
         )
         out[b, 0] = rx
         out[b, 1] = ry
