@@ -31,7 +31,7 @@ from .errors import ConfigError
 from .geometry.box import Box
 from .geometry.lattice import lattice_positions, maxwell_boltzmann
 from .integrate.timestep import time_step_limits
-from .io.config import ExperimentConfig, resolve_dt
+from .io.config import ExperimentConfig, chain_counts, resolve_dt
 from .measure.stress import PART_NAMES, PART_RANDOM, BinGrid, ik_stress_sums
 from .measure.thermo import kinetic_temperature
 from .physics.fluid import SDPDFluid
@@ -39,6 +39,8 @@ from .simulation.simulation import Simulation
 from .simulation.state import State
 
 AXES = {"x": 0, "y": 1, "z": 2}
+#: keys of vrheo.polymers errors -> keys of [fluid.chains]
+_CHAIN_KEYS = {"N_chain": "N", "n_chains": "phi_p", "phi_p": "phi_p"}
 
 
 # -- derived quantities ------------------------------------------
@@ -64,6 +66,7 @@ class Derived:
     Re: float
     Ma: float
     Pe: float
+    chains: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict (for JSON and printing)."""
@@ -116,6 +119,7 @@ def derive(cfg: ExperimentConfig) -> Derived:
         Re=fl.rho0 * U * l_core / fl.eta,
         Ma=U / fl.c,
         Pe=(cfg.h ** (g.dim - 1) * U * fl.eta / fl.kT) if fl.kT > 0 else math.inf,
+        chains=chain_counts(cfg, n),
     )
 
 
@@ -182,8 +186,12 @@ class Recorder:
         tracer_center: np.ndarray | None = None,
         box_lengths: np.ndarray | None = None,
         snapshot_every: int = 0,
+        bonded: Callable[[Simulation], tuple] | None = None,
+        chains: Any = None,
     ) -> None:
         self.period = int(period)
+        self.bonded = bonded
+        self.chains = chains
         self.random_stress = bool(random_stress)
         self.start = int(start)
         self.dim = dim
@@ -217,6 +225,14 @@ class Recorder:
         self.tracer_snapshot_steps: list[int] = []
         if self.tracer:
             self.columns += ["tracer_D", "tracer_angle", "tracer_a", "tracer_b"]
+        if self.chains is not None:
+            self.columns += self.chain_columns(dim)
+
+    @staticmethod
+    def chain_columns(dim: int) -> list[str]:
+        """Chain-statistics columns (NaN in a sample without a chain inside)."""
+        rr = [f"chain_RR_{'xyz'[a]}{'xyz'[b]}" for a, b in _COMPONENTS[dim] if a <= b]
+        return ["chain_R2", "chain_Rg2", "chain_theta", *rr]
 
     @staticmethod
     def column_names(dim: int) -> list[str]:
@@ -244,7 +260,8 @@ class Recorder:
         kT = kinetic_temperature(st.vel, st.mass, D, mob, vbar)
         rho = float(np.mean(st.mass[mob] * st.d[mob])) if mob.any() else math.nan
         p_eos = float(np.mean(st.p[mob])) if mob.any() else math.nan
-        sums = ik_stress_sums(sim, self.grid, self.streaming)  # (nb, parts, 3, 3)
+        # (nb, parts, 3, 3); the bond virial enters PART_BONDED
+        sums = ik_stress_sums(sim, self.grid, self.streaming, self.bonded)
         parts = -sums.sum(axis=0) / self.grid.volume  # (parts, 3, 3)
         sigma = parts.sum(axis=0)
         if not self.random_stress:
@@ -254,6 +271,8 @@ class Recorder:
         ]
         if self.tracer:
             row += self._tracer_shape(st)
+        if self.chains is not None:
+            row += self._chain_sample(sim)
         self.rows.append(row)
         if st.step <= self.start:
             return
@@ -285,6 +304,19 @@ class Recorder:
             self.map_mom[:, c] += np.bincount(
                 flat, weights=m * v[:, c], minlength=n_map
             )
+
+    def _chain_sample(self, sim: Simulation) -> list[float]:
+        """``<R^2>, <Rg^2>, <theta>, <R R>`` of this sample (``ChainSampler``
+        over the chains whose centre is in the measured region)."""
+        cs = self.chains
+        n0 = cs.n_samples
+        cs(sim)
+        n_rr = len(self.chain_columns(self.dim)) - 3
+        if cs.n_samples == n0:  # no chain centre inside the region
+            return [math.nan] * (3 + n_rr)
+        RR = cs.RR[-1]
+        rr = [RR[a, b] for a, b in _COMPONENTS[self.dim] if a <= b]
+        return [cs.R2[-1], cs.Rg2[-1], cs.theta[-1], *rr]
 
     def _tracer_positions(self, st) -> np.ndarray:
         """(n_tracer, D) tracer positions about their centre, tag order.
@@ -435,6 +467,8 @@ class Recorder:
                 if self.tracer_snapshots
                 else np.zeros((0, 0, self.dim))
             )
+        if self.chains is not None:
+            d.update(self.chains.state_dict("meas/chains/"))
         return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
@@ -449,6 +483,8 @@ class Recorder:
                 int(x) for x in np.asarray(d["meas/tracer_snapshot_steps"])
             ]
             self.tracer_snapshots = list(np.asarray(d["meas/tracer_snapshots"]))
+        if self.chains is not None:
+            self.chains.load_state_dict(d, "meas/chains/")
 
 
 class TrajectoryOp:
@@ -539,6 +575,7 @@ class Experiment:
         )
         self.domain = None
         self.field = None
+        self.bonds = None  # vrheo.polymers.FENEBonds of [fluid.chains]
         self.streaming: Callable[[np.ndarray], np.ndarray] | None = None
         self.user_field = (
             cfg.flow.field_file is not None or cfg.flow.nodal_velocities is not None
@@ -556,20 +593,41 @@ class Experiment:
             # the config layer already warned (dt, divergence), with the reason
             warnings.simplefilter("ignore")
             if cfg.flow.preset == "none" and not self.user_field:
-                self.sim = Simulation(self._box_state(), self.fluid, **sim_kw)
+                self.sim = Simulation(
+                    self._chained(self._box_state()), self.fluid, **sim_kw
+                )
             elif cfg.flow.method == "lees_edwards":
                 from .flow.lees_edwards import LeesEdwardsSimulation
 
                 self.sim = LeesEdwardsSimulation(
-                    self._box_state(), self.fluid, cfg.flow.gamma_dot,
+                    self._chained(self._box_state()), self.fluid, cfg.flow.gamma_dot,
                     add_profile=True, **sim_kw,
                 )  # fmt: skip
                 self.streaming = self.sim.streaming_velocity
             else:
                 state, imposition = self._boundary_flow()
-                self.sim = Simulation(state, self.fluid, **sim_kw)
+                self.sim = Simulation(self._chained(state), self.fluid, **sim_kw)
+        if self.bonds is not None:
+            self.sim.add(self.bonds)  # right after the SDPD pair forces
         lo, hi = self._measured_region()
         m = cfg.measurement
+        self.chains = None
+        if self.bonds is not None:
+            from .measure.chains import ChainSampler
+
+            ch = cfg.fluid.chains
+            n_dir = np.zeros(3)
+            n_dir[: len(ch.direction)] = ch.direction
+            self.chains = ChainSampler(
+                self.bonds.chain_tags,
+                period=m.sample_every,
+                direction=n_dir,
+                r2_reference=ch.R2_reference,
+                lambda_max=self.bonds.lambda_max,
+                # boundary flows: the chains whose centre is in the core
+                region=(lo, hi) if self.domain is not None else None,
+                histogram_start=m.equilibration,
+            )
         tracer_c = np.zeros(3)
         if m.tracer_radius is not None:
             tracer_c[: g.dim] = (
@@ -592,6 +650,8 @@ class Experiment:
             snapshot_every=max(m.sample_every, self.derived.n_steps // 6)
             // m.sample_every
             * m.sample_every,
+            bonded=None if self.bonds is None else self.bonds.pair_forces,
+            chains=self.chains,
         )
         self.walls = self._freeze_walls()
         # sample before the imposition resets Omega_bc (the core is untouched)
@@ -606,7 +666,10 @@ class Experiment:
             from .io.outputs import TRAJECTORY_NAME, TrajectoryWriter
 
             self.trajectory = TrajectoryWriter(
-                run_dir / TRAJECTORY_NAME, g.dim, cfg.box_lengths
+                run_dir / TRAJECTORY_NAME,
+                g.dim,
+                cfg.box_lengths,
+                bonds=None if self.bonds is None else self.bonds.bonds,
             )
             self.sim.add(TrajectoryOp(self.trajectory, cfg.output.trajectory_every))
         self.wall_time = 0.0
@@ -640,6 +703,62 @@ class Experiment:
                 "a radius that holds at least one particle",
             )
         st.typeid[inside] = 1
+
+    def _chained(self, state: State) -> State:
+        """Place the FENE chains of ``[fluid.chains]`` on a fresh lattice state
+        (sets ``self.bonds``; chain beads get typeid 1, the same SDPD physics)."""
+        ch = self.cfg.fluid.chains
+        if ch is None:
+            return state
+        from .polymers import place_on_state
+
+        try:
+            self.bonds = place_on_state(
+                state,
+                self.cfg.geometry.dx,
+                ch.N,
+                self.derived.chains["n_chains"],
+                self.cfg.run.seed,
+                h=self.cfg.h,
+                kT=self.fluid.kT,
+                k=ch.k,
+                lambda_max=ch.lambda_max,
+            )
+        except ConfigError as exc:
+            key = _CHAIN_KEYS.get(exc.key, exc.key)
+            raise ConfigError(f"fluid.chains.{key}", exc.value, exc.allowed) from None
+        return state
+
+    def chain_summary(self) -> dict[str, Any] | None:
+        """Counts, FENE parameters, histograms (production samples) and the
+        conformation tensor of the chains, for results.json (None: no chains)."""
+        if self.chains is None:
+            return None
+        cs = self.chains
+        eq = self.cfg.measurement.equilibration
+        out: dict[str, Any] = dict(self.derived.chains)
+        out["direction"] = cs.direction.tolist()
+        out["region"] = "core" if cs.region is not None else "box"
+        b, pb = cs.bond_length_distribution()
+        t, pt = cs.theta_distribution()
+        n_hist = sum(1 for st in cs.steps if st > eq)
+        out["bond_length_histogram"] = {
+            "bin_centres": b.tolist(),
+            "density": pb.tolist(),
+            "counts": cs.bond_hist.tolist(),
+            "outside": int(cs.bond_outside),
+            "n_samples": n_hist,
+        }
+        out["theta_histogram"] = {
+            "bin_centres": t.tolist(),
+            "density": pt.tolist(),
+            "counts": cs.theta_hist.tolist(),
+            "n_samples": n_hist,
+        }
+        prod = [rr for rr, st in zip(cs.RR, cs.steps, strict=True) if st > eq]
+        if prod:
+            out["conformation_tensor"] = np.mean(np.array(prod), axis=0).tolist()
+        return out
 
     def _freeze_walls(self) -> list:
         """Freeze the walls of ``geometry.walls`` after a free-fluid run."""
@@ -920,6 +1039,12 @@ class Experiment:
             )
             n1, n2 = rh.normal_stress_differences(S)
             put("N1", n1, su, "first normal stress difference sigma_xx - sigma_yy")
+            put(
+                "Psi1",
+                n1.scaled(1.0 / flow.gamma_dot**2),
+                f"{su}*time^2",
+                "first normal stress coefficient N1 / gamma_dot^2",
+            )
             if D == 3:
                 put("N2", n2, su, "second normal stress difference sigma_yy - sigma_zz")
         elif preset == "planar_extension":
@@ -983,6 +1108,8 @@ class Experiment:
                 "description": "deformation (a-b)/(a+b) of the tracer droplet at "
                 "the last sample (planar extension: tanh(eps_dot t))",
             }
+        if self.chains is not None:
+            self._chain_results(prod, put_series)
         if self.domain is not None or self.streaming is not None:
             out.update(self._flow_metrics())
         if include_performance and self.steps_timed:
@@ -994,6 +1121,59 @@ class Experiment:
                 "wall_time_s": self.wall_time,
             }
         return out
+
+    def _chain_results(self, prod: dict[str, np.ndarray], put_series) -> None:
+        """Chain statistics of the production samples with standard errors
+        (``vrheo.measure.chains``; samples without a chain in the measured
+        region are skipped)."""
+        ok = np.isfinite(prod["chain_R2"])
+        if ok.sum() < 2:
+            return
+        where = "core" if self.domain is not None else "box"
+        put_series(
+            "chain_R2",
+            prod["chain_R2"][ok],
+            "length^2",
+            f"mean squared end-to-end distance <R^2> of the chains ({where})",
+        )
+        ref = self.cfg.fluid.chains.R2_reference
+        if ref is not None:
+            put_series(
+                "chain_R2_over_R2_0",
+                prod["chain_R2"][ok] / ref,
+                "1",
+                f"chain stretch <R^2>/<R^2>_0 (<R^2>_0 = {ref:g} without flow)",
+            )
+        put_series(
+            "chain_Rg2",
+            prod["chain_Rg2"][ok],
+            "length^2",
+            "mean squared radius of gyration <Rg^2>",
+        )
+        iso = {2: "pi/4", 3: "1 rad"}[self.cfg.geometry.dim]
+        put_series(
+            "chain_theta",
+            prod["chain_theta"][ok],
+            "rad",
+            "mean angle <theta> of the end-to-end vectors to the direction "
+            f"{self.chains.direction.round(6).tolist()} (isotropic {iso})",
+        )
+        put_series(
+            "chain_theta_deg",
+            np.degrees(prod["chain_theta"][ok]),
+            "deg",
+            "<theta> in degrees",
+        )
+        D = self.cfg.geometry.dim
+        for a, b in _COMPONENTS[D]:
+            if a <= b:
+                c = f"chain_RR_{'xyz'[a]}{'xyz'[b]}"
+                put_series(
+                    c,
+                    prod[c][ok],
+                    "length^2",
+                    f"conformation tensor <R_{'xyz'[a]} R_{'xyz'[b]}>",
+                )
 
     def _flow_metrics(self) -> dict[str, Any]:
         """Measured core gradient and relative L2 error of the velocity map."""
@@ -1039,6 +1219,9 @@ class Experiment:
         """Simulation and measurement arrays (exact restart)."""
         d = {f"sim/{k}": v for k, v in self.sim.state_dict().items()}
         d.update(self.recorder.state_dict())
+        if self.bonds is not None:  # the bond table (tags) is part of the state
+            d["chains/bonds"] = self.bonds.bonds.copy()
+            d["chains/chain_tags"] = self.bonds.chain_tags.copy()
         return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
@@ -1047,6 +1230,18 @@ class Experiment:
             {k[4:]: v for k, v in d.items() if k.startswith("sim/")}
         )
         self.recorder.load_state_dict(d)
+        if self.bonds is not None:
+            bonds = np.ascontiguousarray(d["chains/bonds"], dtype=np.int64)
+            tags = np.ascontiguousarray(d["chains/chain_tags"], dtype=np.int64)
+            if bonds.shape != self.bonds.bonds.shape:
+                raise ConfigError(
+                    "checkpoint.chains/bonds",
+                    bonds.shape,
+                    f"the bond table shape {self.bonds.bonds.shape} of this config",
+                )
+            self.bonds.bonds = bonds
+            self.bonds.chain_tags = tags
+            self.chains.chain_tags = tags
 
 
 # -- run folders ------------------------------------------
@@ -1093,6 +1288,8 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         "performance": res.get("performance", {}),
         "derived": exp.derived.as_dict(),
     }
+    if exp.chains is not None:
+        payload["chains"] = exp.chain_summary()
     if cfg.units is not None:
         from .io.outputs import UnitConverter
 

@@ -166,6 +166,38 @@ class FENEBonds:
         return i_rows, j_rows, f_ij
 
 
+def place_on_state(
+    st: State,
+    dx: float,
+    N_chain: int,
+    n_chains: int,
+    seed: int,
+    h: float = 0.8,
+    kT: float = 1.0,
+    k: float | None = None,
+    lambda_max: float | None = None,
+) -> FENEBonds:
+    """Turn ``n_chains`` chains of a lattice ``State`` into FENE chains.
+
+    The state must still hold its initial lattice (tags = rows, as built by
+    ``State`` or ``FlowDomain.build``). The chains are placed by
+    ``place_chains`` (nearest-neighbour self-avoiding walks from ``seed``),
+    their beads get ``typeid`` ``TYPE_CHAIN`` (in place) and the returned
+    ``FENEBonds`` links consecutive beads (defaults ``k = 25 kT/lambda^2``,
+    ``lambda_max = 1.5 h``; ``lambda_max`` must exceed ``1.01 dx``).
+    """
+    _, lam0 = default_fene_parameters(h, kT)
+    lam = lam0 if lambda_max is None else float(lambda_max)
+    kk = 25.0 * kT / lam**2 if k is None else float(k)
+    if lam <= 1.01 * dx:
+        raise ConfigError("lambda_max", lam, f"a maximum bond length > dx = {dx:g}")
+    chains = place_chains(st.pos, st.box, N_chain, n_chains, seed)
+    st.typeid[chains.ravel()] = TYPE_CHAIN
+    tags = st.tag[chains]
+    bonds, chain_of_bond = chain_bonds(tags)
+    return FENEBonds(bonds, kk, lam, chain_of_bond, chain_tags=tags)
+
+
 def _build(
     box: Box,
     dx: float,
@@ -184,21 +216,13 @@ def _build(
     n = pos.shape[0]
     if n_chains is None:
         n_chains = round(phi_p * n / N_chain)
-    chains = place_chains(pos, box, N_chain, n_chains, seed)
     m = rho0 * box.volume / n
     vel = maxwell_boltzmann(n, box.dim, kT, m, seed)
     typeid = np.full(n, TYPE_SOLVENT, dtype=np.int32)
-    typeid[chains.ravel()] = TYPE_CHAIN
     st = State(box, pos, vel, mass=m, typeid=typeid)
-    _, lam0 = default_fene_parameters(h, kT)
-    lam = lam0 if lambda_max is None else float(lambda_max)
-    kk = 25.0 * kT / lam**2 if k is None else float(k)
-    if lam <= 1.01 * dx:
-        raise ConfigError("lambda_max", lam, f"a maximum bond length > dx = {dx:g}")
     # State tags are the initial rows
-    tags = st.tag[chains]
-    bonds, chain_of_bond = chain_bonds(tags)
-    return st, FENEBonds(bonds, kk, lam, chain_of_bond, chain_tags=tags)
+    bonds = place_on_state(st, dx, N_chain, n_chains, seed, h, kT, k, lambda_max)
+    return st, bonds
 
 
 def build_melt(

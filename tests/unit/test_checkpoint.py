@@ -66,6 +66,16 @@ FLOWS = {
         "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
         "flow": {"preset": "planar_extension", "epsilon_dot": 1.0, "N_u": 7},
     },
+    # FENE chains: bond table, chain samples and histograms in the checkpoint
+    "melt_lees_edwards": {
+        "fluid": {"chains": {"N": 4}},
+        "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "method": "lees_edwards"},
+    },
+    "solution_boundary_shear": {
+        "fluid": {"chains": {"N": 4, "phi_p": 0.3}},
+        "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "N_u": 7},
+    },
 }
 
 

@@ -204,6 +204,18 @@ def _print_derived(cfg, d) -> None:
         + " x ".join(f"{x:g}" for x in d.core_lengths)
     )
     print(f"  particles N        = {d.n_particles}")
+    if d.chains is not None:
+        c = d.chains
+        kind = "melt" if c["phi_p"] == 1.0 else f"solution, phi_p = {c['phi_p']:g}"
+        print(
+            f"  chains             = {c['n_chains']} x N = {c['N']} beads ({kind}): "
+            f"{c['n_chain_beads']} chain beads (type chain), {c['n_solvent']} "
+            f"solvent, {c['n_bonds']} FENE bonds"
+        )
+        print(
+            f"  FENE               k = {c['k']:.4g}   lambda_max = "
+            f"{c['lambda_max']:.4g}"
+        )
     if d.region_counts is not None:
         c = d.region_counts
         print(

@@ -54,6 +54,71 @@ _STRICT = ConfigDict(extra="forbid", strict=True, validate_default=True)
 
 
 # -- the schema ------------------------------------------
+def _float_list(v: Any) -> Any:
+    """A number -> [number]; ints in a list -> floats (the schema is strict)."""
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return [float(v)]
+    if isinstance(v, list):
+        return [
+            float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v
+        ]
+    return v
+
+
+class ChainsConfig(BaseModel):
+    """FENE chains in the fluid (``[fluid.chains]``; physics.md 9, vrheo.polymers).
+
+    Species: chain beads carry the type ``chain`` (typeid 1), the other
+    particles the type ``solvent`` (typeid 0); both are the same SDPD
+    particles (same mass, same pair forces: only the label and the bonds
+    differ). Each chain is a self-avoiding walk of ``N`` nearest lattice
+    neighbours (``vrheo.geometry.chains.place_chains``, from ``run.seed``),
+    consecutive beads linked by FENE bonds
+    ``U = -1/2 k lambda_max^2 ln[1 - (r/lambda_max)^2]``.
+    """
+
+    model_config = _STRICT
+
+    N: int = Field(ge=2, description="beads per chain (>= 2)")
+    phi_p: float = Field(
+        1.0,
+        gt=0,
+        le=1,
+        description="fraction of the particles in chains, 0 < phi_p <= 1 "
+        "(1: a melt, N must divide the particle count; else a solution of "
+        "round(phi_p n / N) chains in solvent)",
+    )
+    k: float | None = Field(
+        None,
+        gt=0,
+        description="FENE spring constant [energy/length^2]; default "
+        "25 kT/lambda_max^2 (vrheo.polymers.default_fene_parameters)",
+    )
+    lambda_max: float | None = Field(
+        None,
+        gt=0,
+        description="FENE maximum bond length [length], > dx (the initial bond "
+        "length); default 1.5 h",
+    )
+    direction: list[float] = Field(
+        [1.0, 0.0, 0.0],
+        description="direction n of the orientation angle theta = "
+        "arccos(|R.n|/|R|) of the end-to-end vectors R (default x: the flow "
+        "direction of simple shear, the stretching direction of extension)",
+    )
+    R2_reference: float | None = Field(
+        None,
+        gt=0,
+        description="<R^2> of the chains without flow [length^2], for the "
+        "reported stretch <R^2>/<R^2>_0 (omit: only <R^2> is reported)",
+    )
+
+    @field_validator("direction", mode="before")
+    @classmethod
+    def _scalar_list(cls, v: Any) -> Any:
+        return _float_list(v)
+
+
 class FluidConfig(BaseModel):
     """SDPD fluid parameters (``vrheo.SDPDFluid``, physics.md sections 3-5)."""
 
@@ -81,17 +146,11 @@ class FluidConfig(BaseModel):
     h_over_dx: float = Field(
         4.0, gt=0, description="kernel support in units of dx (used when h is unset)"
     )
-
-
-def _float_list(v: Any) -> Any:
-    """A number -> [number]; ints in a list -> floats (the schema is strict)."""
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        return [float(v)]
-    if isinstance(v, list):
-        return [
-            float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v
-        ]
-    return v
+    chains: ChainsConfig | None = Field(
+        None,
+        description="[fluid.chains]: FENE chains (melt or solution); omit for a "
+        "simple fluid",
+    )
 
 
 class WallConfig(BaseModel):
@@ -515,10 +574,14 @@ def _loc_to_key(loc: tuple) -> str:
 
 
 def _model_at(loc: tuple) -> type[BaseModel] | None:
+    import typing
+
     model: type[BaseModel] = ExperimentConfig
     for part in loc[:-1]:
         fld = model.model_fields.get(str(part))
         ann = getattr(fld, "annotation", None) if fld else None
+        if not isinstance(ann, type):  # an optional table: ``Model | None``
+            ann = next((a for a in typing.get_args(ann) if isinstance(a, type)), None)
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             model = ann
         else:
@@ -790,6 +853,8 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                 load_field_file(flow.field_file, D)
             except ConfigProblems as exc:
                 out.extend(exc.problems)
+    if fl.chains is not None:
+        out.extend(check_chains(cfg))
     ms = cfg.measurement
     if ms.tracer_center is not None and len(ms.tracer_center) != D:
         out.append(
@@ -843,6 +908,122 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                     f"fewer steps than the run ({n})",
                 )
             )
+    return out
+
+
+def lattice_count(cfg: ExperimentConfig) -> int:
+    """Number of particles of the initial lattice of the whole box."""
+    from ..geometry.box import Box
+    from ..geometry.lattice import lattice_positions
+
+    box = Box(tuple(cfg.box_lengths))
+    return int(lattice_positions(box, cfg.geometry.dx, cfg.geometry.lattice).shape[0])
+
+
+def chain_counts(cfg: ExperimentConfig, n_particles: int) -> dict[str, Any] | None:
+    """Chains, beads, solvent particles and bonds of ``[fluid.chains]``.
+
+    A melt (``phi_p = 1``) has ``n / N`` chains; a solution
+    ``round(phi_p n / N)`` (as ``vrheo.polymers.build_solution``). FENE
+    parameters resolved to their defaults (``k = 25 kT/lambda_max^2``,
+    ``lambda_max = 1.5 h``). None without chains.
+    """
+    ch = cfg.fluid.chains
+    if ch is None:
+        return None
+    n_chains = (
+        n_particles // ch.N if ch.phi_p == 1.0 else round(ch.phi_p * n_particles / ch.N)
+    )
+    lam = ch.lambda_max if ch.lambda_max is not None else 1.5 * cfg.h
+    k = ch.k if ch.k is not None else 25.0 * cfg.fluid.kT / lam**2
+    beads = n_chains * ch.N
+    return {
+        "N": ch.N,
+        "phi_p": ch.phi_p,
+        "n_chains": int(n_chains),
+        "n_chain_beads": int(beads),
+        "n_solvent": int(n_particles - beads),
+        "n_bonds": int(n_chains * (ch.N - 1)),
+        "k": float(k),
+        "lambda_max": float(lam),
+    }
+
+
+def check_chains(cfg: ExperimentConfig) -> list[Problem]:
+    """Cross-field checks of ``[fluid.chains]`` (physics.md 9)."""
+    ch = cfg.fluid.chains
+    g, D = cfg.geometry, cfg.geometry.dim
+    out: list[Problem] = []
+    pre = "fluid.chains"
+    if ch.lambda_max is not None and not ch.lambda_max > 1.01 * g.dx:
+        out.append(
+            Problem(
+                f"{pre}.lambda_max",
+                ch.lambda_max,
+                f"a maximum bond length > 1.01 dx = {1.01 * g.dx:g} (chains start "
+                f"with bonds of length dx = {g.dx:g}); default 1.5 h",
+            )
+        )
+    if ch.k is None and cfg.fluid.kT == 0:
+        out.append(
+            Problem(
+                f"{pre}.k",
+                None,
+                "an explicit spring constant > 0 when fluid.kT = 0 (the default "
+                "25 kT/lambda_max^2 would be 0)",
+            )
+        )
+    d = ch.direction
+    if len(d) not in (D, 3) or not any(x != 0 for x in d[:D]):
+        out.append(
+            Problem(
+                f"{pre}.direction",
+                d,
+                f"a non-zero direction of {D} (or 3) numbers in the {D}D plane",
+            )
+        )
+    elif not all(math.isfinite(x) for x in d) or (len(d) == 3 and D == 2 and d[2]):
+        out.append(Problem(f"{pre}.direction", d, f"finite numbers, in {D}D"))
+    if g.walls:
+        out.append(
+            Problem(
+                "geometry.walls",
+                "...",
+                "no walls with fluid.chains: the walls are frozen from the "
+                "fluid and would pin chain beads (remove one of the two)",
+            )
+        )
+    if cfg.measurement.tracer_radius is not None:
+        out.append(
+            Problem(
+                "measurement.tracer_radius",
+                cfg.measurement.tracer_radius,
+                "no tracer droplet with fluid.chains: both label particles by "
+                "type (remove one of the two)",
+            )
+        )
+    if out:
+        return out
+    n = lattice_count(cfg)
+    counts = chain_counts(cfg, n)
+    if ch.phi_p == 1.0 and n % ch.N:
+        out.append(
+            Problem(
+                f"{pre}.N",
+                ch.N,
+                f"a divisor of the {n} particles for a melt (phi_p = 1: every "
+                "particle in a chain); change N, the box or phi_p",
+            )
+        )
+    elif counts["n_chains"] < 1:
+        out.append(
+            Problem(
+                f"{pre}.phi_p",
+                ch.phi_p,
+                f"a fraction that gives at least one chain of N = {ch.N} among "
+                f"{n} particles (phi_p >= {ch.N / n:.3g})",
+            )
+        )
     return out
 
 

@@ -175,14 +175,24 @@ class TrajectoryWriter:
 
     Positions are written in tag order, shifted to the box-centred convention
     of HOOMD (``[-L/2, L/2)``); in 2D ``configuration.dimensions = 2`` and
-    ``L_z = 1``. Particle types: ``fluid`` and ``wall`` (frozen).
+    ``L_z = 1``. Particle types: ``fluid`` and ``wall`` (frozen); with
+    ``bonds`` (an (M, 2) table of tags, e.g. ``FENEBonds.bonds``) also
+    ``chain`` (mobile particles of typeid 1) and the bonds (type ``fene``), so
+    that OVITO draws the chains.
 
     On resume, :meth:`truncate` drops frames written after the checkpoint, so
     the trajectory equals the uninterrupted one.
     """
 
-    def __init__(self, path: str | Path, dim: int, box_lengths: np.ndarray) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        dim: int,
+        box_lengths: np.ndarray,
+        bonds: np.ndarray | None = None,
+    ) -> None:
         self.path = Path(path)
+        self.bonds = None if bonds is None else np.asarray(bonds, dtype=np.uint32)
         self.dim = dim
         self.L3 = np.ones(3)
         self.L3[:dim] = np.asarray(box_lengths)[:dim]
@@ -221,7 +231,16 @@ class TrajectoryWriter:
         fr.particles.velocity = state.by_tag("vel").astype(np.float32)
         fr.particles.mass = state.by_tag("mass").astype(np.float32)
         fr.particles.types = ["fluid", "wall"]
-        fr.particles.typeid = state.by_tag("frozen").astype(np.uint32)
+        typeid = state.by_tag("frozen").astype(np.uint32)
+        if self.bonds is not None:
+            fr.particles.types = ["fluid", "wall", "chain"]
+            typeid[(typeid == 0) & (state.by_tag("typeid") == 1)] = 2
+            # positions are in tag order: the bond table indexes them directly
+            fr.bonds.N = self.bonds.shape[0]
+            fr.bonds.types = ["fene"]
+            fr.bonds.typeid = np.zeros(self.bonds.shape[0], dtype=np.uint32)
+            fr.bonds.group = self.bonds
+        fr.particles.typeid = typeid
         mode = "r+" if self.path.exists() else "w"
         with gsd.hoomd.open(str(self.path), mode) as f:
             f.append(fr)

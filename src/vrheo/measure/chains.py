@@ -138,10 +138,16 @@ class ChainSampler:
             ``hi``: only chains whose centre lies in ``[lo, hi)`` (first D
             axes) enter a sample, e.g. the core of a boundary-driven flow;
             samples with no chain inside are skipped.
+        histogram_start: the histograms accumulate only samples of steps
+            ``> histogram_start`` (default: every sample), e.g. after an
+            equilibration while the series keep every sample.
+        theta_bins: number of bins of the orientation-angle histogram on
+            ``[0, pi/2]``.
 
     Series per sample (lists): ``R2`` (chain-mean ``R^2``), ``Rg2``, ``theta``
     (chain-mean angle [rad]), ``RR`` (chain-mean ``R R``, (3,3)); ``bond_hist``
-    accumulated counts on ``bond_edges``.
+    accumulated counts on ``bond_edges``, ``theta_hist`` per-chain angles on
+    ``theta_edges``.
     """
 
     def __init__(
@@ -154,6 +160,8 @@ class ChainSampler:
         bond_edges: np.ndarray | None = None,
         lambda_max: float | None = None,
         region: object = None,
+        histogram_start: int | None = None,
+        theta_bins: int = 30,
     ) -> None:
         ct = np.ascontiguousarray(chain_tags, dtype=np.int64)
         if ct.ndim != 2 or ct.shape[1] < 2:
@@ -172,6 +180,8 @@ class ChainSampler:
             top = 1.0 if lambda_max is None else float(lambda_max)
             bond_edges = np.linspace(0.0, top, 61)
         self.bond_edges = np.asarray(bond_edges, dtype=np.float64)
+        self.theta_edges = np.linspace(0.0, 0.5 * math.pi, int(theta_bins) + 1)
+        self.histogram_start = None if histogram_start is None else int(histogram_start)
         if region is not None and hasattr(region, "lo"):
             region = (region.lo, region.hi)
         self.region = (
@@ -190,6 +200,7 @@ class ChainSampler:
         self.steps: list[int] = []
         self.bond_hist = np.zeros(self.bond_edges.size - 1, dtype=np.int64)
         self.bond_outside = 0
+        self.theta_hist = np.zeros(self.theta_edges.size - 1, dtype=np.int64)
 
     @property
     def n_samples(self) -> int:
@@ -209,15 +220,19 @@ class ChainSampler:
             if not inside.any():
                 return
             R, rg2, ct = R[inside], rg2[inside], ct[inside]
+        theta = orientation_angles(R, self.direction)
         self.R2.append(float(np.mean(np.einsum("ca,ca->c", R, R))))
         self.Rg2.append(float(rg2.mean()))
-        self.theta.append(float(orientation_angles(R, self.direction).mean()))
+        self.theta.append(float(theta.mean()))
         self.RR.append(np.einsum("ca,cb->ab", R, R) / R.shape[0])
+        self.steps.append(sim.state.step)
+        if self.histogram_start is not None and sim.state.step <= self.histogram_start:
+            return
         b = bond_lengths(sim, ct)
         h, _ = np.histogram(b, self.bond_edges)
         self.bond_hist += h
         self.bond_outside += int(b.size - h.sum())
-        self.steps.append(sim.state.step)
+        self.theta_hist += np.histogram(theta, self.theta_edges)[0]
 
     # -- results -----------------------------------------------------------------
     def _mwe(self, series, equilibrate: bool) -> MeanWithError:
@@ -258,3 +273,35 @@ class ChainSampler:
         tot = self.bond_hist.sum() + self.bond_outside
         dens = self.bond_hist / max(tot, 1) / np.diff(e)
         return 0.5 * (e[1:] + e[:-1]), dens
+
+    def theta_distribution(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(centres, probability density)`` of the per-chain angles [rad]."""
+        e = self.theta_edges
+        dens = self.theta_hist / max(self.theta_hist.sum(), 1) / np.diff(e)
+        return 0.5 * (e[1:] + e[:-1]), dens
+
+    # -- restart -----------------------------------------------------------------
+    def state_dict(self, prefix: str = "chains/") -> dict[str, np.ndarray]:
+        """The accumulated samples as arrays (for exact checkpoints)."""
+        n = self.n_samples
+        return {
+            f"{prefix}steps": np.array(self.steps, dtype=np.int64),
+            f"{prefix}R2": np.array(self.R2, dtype=np.float64),
+            f"{prefix}Rg2": np.array(self.Rg2, dtype=np.float64),
+            f"{prefix}theta": np.array(self.theta, dtype=np.float64),
+            f"{prefix}RR": np.array(self.RR, dtype=np.float64).reshape(n, 3, 3),
+            f"{prefix}bond_hist": self.bond_hist.copy(),
+            f"{prefix}bond_outside": np.array(self.bond_outside, dtype=np.int64),
+            f"{prefix}theta_hist": self.theta_hist.copy(),
+        }
+
+    def load_state_dict(self, d: dict[str, np.ndarray], prefix: str = "chains/"):
+        """Restore :meth:`state_dict`."""
+        self.steps = [int(x) for x in np.asarray(d[f"{prefix}steps"])]
+        self.R2 = [float(x) for x in np.asarray(d[f"{prefix}R2"])]
+        self.Rg2 = [float(x) for x in np.asarray(d[f"{prefix}Rg2"])]
+        self.theta = [float(x) for x in np.asarray(d[f"{prefix}theta"])]
+        self.RR = [np.array(x, dtype=np.float64) for x in np.asarray(d[f"{prefix}RR"])]
+        self.bond_hist = np.array(d[f"{prefix}bond_hist"], dtype=np.int64)
+        self.bond_outside = int(d[f"{prefix}bond_outside"])
+        self.theta_hist = np.array(d[f"{prefix}theta_hist"], dtype=np.int64)
