@@ -1555,6 +1555,36 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
     }
 
 
+#: results assembled against the sweep axis besides the main quantity
+CURVE_QUANTITIES = (
+    "eta_s",
+    "N1",
+    "N2",
+    "Psi1",
+    "eta_E",
+    "eta_U",
+    "chain_theta_deg",
+    "chain_R2",
+    "chain_R2_over_R2_0",
+    "chain_Rg2",
+)
+
+
+def _curves(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
+    """``{name: curve}`` of the main quantity and of every ``CURVE_QUANTITIES``
+    entry that the finished members report (error bars as ``_flow_curve``)."""
+    names = [qty] if qty else []
+    names += [q for q in CURVE_QUANTITIES if q != qty]
+    out: dict[str, Any] = {}
+    for q in names:
+        if not any(q in r.get("results", {}) for r in table):
+            continue
+        c = _flow_curve(spec, table, q)
+        if c is not None and c["x"]:
+            out[q] = c
+    return out
+
+
 def run_sweep(
     spec: dict[str, Any],
     members: list,
@@ -1648,6 +1678,8 @@ def run_sweep(
         "main_quantity": qty,
         "table": table,
         "flow_curve": _flow_curve(spec, table, qty),
+        # N1, Psi1, chain orientation and stretch, ... against the same axis
+        "curves": _curves(spec, table, qty),
     }
     write_json(out_dir / "sweep_results.json", summary)
     from .analysis.report import write_report

@@ -256,3 +256,98 @@ def tracer_png(
     ax.set_ylabel("deformation (a-b)/(a+b)")
     _legend(ax)
     return _png(fig)
+
+
+def chains_png(
+    time: np.ndarray,
+    theta: np.ndarray,
+    r2: np.ndarray,
+    equilibration_time: float | None = None,
+    r2_reference: float | None = None,
+    theta_hist: tuple[np.ndarray, np.ndarray] | None = None,
+    bond_hist: tuple[np.ndarray, np.ndarray] | None = None,
+    lambda_max: float | None = None,
+    dim: int = 2,
+) -> bytes:
+    """Chain orientation and stretch (the paper's Fig. 12).
+
+    Panels: ``<theta>`` [deg] against time (isotropic reference: 45 deg in 2D,
+    57.3 deg in 3D); ``<R^2>/<R^2>_0`` (or ``<R^2>`` without a reference)
+    against time; the probability density of the per-chain angle (isotropic:
+    uniform in 2D, ``sin theta`` in 3D) and of the bond length (with
+    ``lambda_max``). ``theta_hist`` / ``bond_hist`` are ``(centres, density)``
+    with the angle in radians. NaN samples (no chain in the region) are gaps.
+    """
+    n = 2 + (theta_hist is not None) + (bond_hist is not None)
+    fig, axes = _figure(n)
+    t = np.asarray(time, dtype=float)
+    iso = 45.0 if dim == 2 else float(np.degrees(1.0))
+    ax = axes[0]
+    ax.plot(t, np.degrees(np.asarray(theta, dtype=float)), "-", lw=0.9)
+    ax.axhline(iso, color="0.5", ls="--", lw=1, label=f"isotropic {iso:.3g} deg")
+    ax.set_xlabel("time")
+    ax.set_ylabel("<theta> [deg]")
+    ax = axes[1]
+    y = np.asarray(r2, dtype=float)
+    if r2_reference:
+        ax.plot(t, y / r2_reference, "-", lw=0.9, color="C1")
+        ax.axhline(1.0, color="0.5", ls="--", lw=1, label="no flow")
+        ax.set_ylabel("<R^2> / <R^2>_0")
+    else:
+        ax.plot(t, y, "-", lw=0.9, color="C1")
+        ax.set_ylabel("<R^2>")
+    ax.set_xlabel("time")
+    for a in axes[:2]:
+        if equilibration_time is not None and equilibration_time > 0:
+            a.axvspan(t.min(initial=0.0), equilibration_time, color="0.9", lw=0)
+        _legend(a)
+    k = 2
+    if theta_hist is not None:
+        ax = axes[k]
+        k += 1
+        c, d = (np.asarray(v, dtype=float) for v in theta_hist)
+        w = np.degrees(c[1] - c[0]) if c.size > 1 else 1.0
+        ax.bar(np.degrees(c), d * np.pi / 180.0, width=w, color="C0", alpha=0.7)
+        x = np.linspace(0.0, 0.5 * np.pi, 91)
+        ref = np.full_like(x, 2.0 / np.pi) if dim == 2 else np.sin(x)
+        ax.plot(
+            np.degrees(x), ref * np.pi / 180.0, "--", color="0.4", label="isotropic"
+        )
+        ax.set_xlabel("theta [deg]")
+        ax.set_ylabel("probability density [1/deg]")
+        _legend(ax)
+    if bond_hist is not None:
+        ax = axes[k]
+        c, d = (np.asarray(v, dtype=float) for v in bond_hist)
+        w = c[1] - c[0] if c.size > 1 else 1.0
+        ax.bar(c, d, width=w, color="C2", alpha=0.7)
+        if lambda_max:
+            ax.axvline(lambda_max, color="C3", ls="--", lw=1, label="lambda_max")
+        ax.set_xlabel("bond length")
+        ax.set_ylabel("probability density")
+        _legend(ax)
+    return _png(fig)
+
+
+def curves_png(curves: Sequence[dict]) -> bytes:
+    """One panel per curve ``{x, value, error, x_name, quantity, reference}``
+    against the rate, with error bars (flow curves, chain statistics)."""
+    fig, axes = _figure(max(len(curves), 1))
+    for ax, cv in zip(axes, curves, strict=False):
+        x = np.asarray(cv["x"], dtype=float)
+        ax.errorbar(
+            x,
+            np.asarray(cv["value"], dtype=float),
+            yerr=np.asarray(cv["error"], dtype=float),
+            fmt="o-",
+            ms=4,
+            capsize=3,
+        )
+        if cv.get("reference") is not None:
+            ax.axhline(cv["reference"], color="0.5", ls="--", lw=1, label="reference")
+            _legend(ax)
+        if np.all(x > 0) and x.size > 1:
+            ax.set_xscale("log")
+        ax.set_xlabel(cv.get("x_name", "rate"))
+        ax.set_ylabel(cv.get("quantity", ""))
+    return _png(fig)

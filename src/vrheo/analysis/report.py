@@ -172,7 +172,11 @@ def build_report(run_dir: str | Path) -> str:
     if (run_dir / SERIES_NAME).exists():
         series = read_time_series(run_dir / SERIES_NAME)
         if series and series["step"].size:
-            cols = [c for c in series if c not in ("step", "time")]
+            cols = [
+                c
+                for c in series
+                if c not in ("step", "time") and not c.startswith("chain_")
+            ]
             parts.append("<h2>Time series</h2>")
             parts.append(_img(plots.time_series_png(series, cols, eq), "time series"))
             stress_cols = [
@@ -185,6 +189,8 @@ def build_report(run_dir: str | Path) -> str:
                     "stress probability densities",
                 )
             )
+    if series is not None and "chain_theta" in series and series["step"].size:
+        parts.append(_chains_section(series, res, cfg, dim))
     if (run_dir / PROFILES_NAME).exists():
         prof, attrs = read_profiles(run_dir / PROFILES_NAME)
         parts.append(f"<h2>Profiles across {html.escape(str(attrs.get('axis')))}</h2>")
@@ -240,6 +246,56 @@ def build_report(run_dir: str | Path) -> str:
     )
 
 
+def _chains_section(
+    series: dict[str, np.ndarray], res: dict[str, Any], cfg: dict[str, Any], dim: int
+) -> str:
+    """Chain orientation and stretch against time, angle and bond-length
+    distributions (the paper's Fig. 12)."""
+    summary = res.get("chains") or {}
+    ch = cfg.get("fluid", {}).get("chains", {})
+    dt = float(res.get("dt", 0.0) or 0.0)
+    eq = int(cfg.get("measurement", {}).get("equilibration", 0))
+
+    def hist(key: str):
+        h = summary.get(key)
+        if not h or not h.get("n_samples"):
+            return None
+        return np.asarray(h["bin_centres"]), np.asarray(h["density"])
+
+    png = plots.chains_png(
+        series["time"],
+        series["chain_theta"],
+        series["chain_R2"],
+        equilibration_time=eq * dt if dt else None,
+        r2_reference=ch.get("R2_reference"),
+        theta_hist=hist("theta_histogram"),
+        bond_hist=hist("bond_length_histogram"),
+        lambda_max=summary.get("lambda_max"),
+        dim=dim,
+    )
+    where = "core" if summary.get("region") == "core" else "whole box"
+    text = (
+        f"{summary.get('n_chains', '?')} chains of N = {summary.get('N', '?')} "
+        f"beads ({summary.get('n_solvent', '?')} solvent particles); statistics "
+        f"of the chains whose centre is in the measured region ({where}); "
+        f"orientation to {summary.get('direction', [1, 0, 0])}. Grey: "
+        "equilibration (not averaged; the histograms hold production samples)."
+    )
+    parts = [
+        "<h2>Chain orientation and stretch</h2>",
+        f"<p>{html.escape(text)}</p>",
+        _img(png, "chain orientation and stretch"),
+    ]
+    tensor = summary.get("conformation_tensor")
+    if tensor:
+        rows = [
+            ["xyz"[a], *(f"{tensor[a][b]:.5g}" for b in range(dim))] for a in range(dim)
+        ]
+        parts.append("<p>Conformation tensor &lt;R R&gt; (production mean):</p>")
+        parts.append(_table(rows, ["", *"xyz"[:dim]]))
+    return "\n".join(parts)
+
+
 def _sweep_section(sweep: dict[str, Any]) -> str:
     parts = ["<h2>Sweep</h2>"]
     table = sweep.get("table", [])
@@ -266,6 +322,17 @@ def _sweep_section(sweep: dict[str, Any]) -> str:
                 ),
                 "flow curve",
             )
+        )
+    curves = sweep.get("curves") or {}
+    rheo = [c for q, c in curves.items() if q != qty and not q.startswith("chain_")]
+    if rheo:
+        parts.append("<h3>Rheology against the rate</h3>")
+        parts.append(_img(plots.curves_png(rheo), "rheology against the rate"))
+    chain = [c for q, c in curves.items() if q.startswith("chain_")]
+    if chain:
+        parts.append("<h3>Chain orientation and stretch against the rate</h3>")
+        parts.append(
+            _img(plots.curves_png(chain), "chain orientation and stretch against rate")
         )
     return "\n".join(parts)
 
