@@ -193,6 +193,16 @@ def _print_results(payload: dict, run_dir: Path | None = None) -> None:
         )
 
 
+def _print_chains(c: dict) -> None:
+    kind = "melt" if c["phi_p"] == 1.0 else f"solution, phi_p = {c['phi_p']:g}"
+    print(
+        f"  chains             = {c['n_chains']} x N = {c['N']} beads ({kind}): "
+        f"{c['n_chain_beads']} chain beads (type chain), {c['n_solvent']} "
+        f"solvent, {c['n_bonds']} FENE bonds"
+    )
+    print(f"  FENE               k = {c['k']:.4g}   lambda_max = {c['lambda_max']:.4g}")
+
+
 def _print_derived(cfg, d) -> None:
     print(f"experiment: {cfg.name}   ({d.dim}D)")
     print(f"  kernel support h   = {d.h:g}   dx = {d.dx:g}   h/dx = {d.h / d.dx:g}")
@@ -205,17 +215,7 @@ def _print_derived(cfg, d) -> None:
     )
     print(f"  particles N        = {d.n_particles}")
     if d.chains is not None:
-        c = d.chains
-        kind = "melt" if c["phi_p"] == 1.0 else f"solution, phi_p = {c['phi_p']:g}"
-        print(
-            f"  chains             = {c['n_chains']} x N = {c['N']} beads ({kind}): "
-            f"{c['n_chain_beads']} chain beads (type chain), {c['n_solvent']} "
-            f"solvent, {c['n_bonds']} FENE bonds"
-        )
-        print(
-            f"  FENE               k = {c['k']:.4g}   lambda_max = "
-            f"{c['lambda_max']:.4g}"
-        )
+        _print_chains(d.chains)
     if d.region_counts is not None:
         c = d.region_counts
         print(
@@ -281,6 +281,15 @@ def _check_sweep(path: str) -> int:
     )
     for m in members:
         print(f"  {m.name}")
+    counts = {}
+    for m in members:
+        if m.config.fluid.chains is not None:
+            from ..io.config import chain_counts, lattice_count
+
+            c = chain_counts(m.config, lattice_count(m.config))
+            counts.setdefault(tuple(sorted(c.items())), c)
+    for c in counts.values():  # one line per distinct chain set-up
+        _print_chains(c)
     print("ok: the sweep file is valid")
     return EXIT_OK
 
