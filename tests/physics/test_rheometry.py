@@ -122,10 +122,10 @@ def test_zero_flow_equilibrium_kinetic_part_is_minus_n_kT_small_dt():
 
 
 # -- Lees-Edwards -----------------------------------------------------------------
-def lees_edwards_viscosity(gamma_dot, edge, steps, period=2, seed=1):
+def lees_edwards_viscosity(gamma_dot, edge, steps, period=2, seed=1, dim=2):
     """eta_s from Lees-Edwards shear (whole box, streaming field subtracted)."""
     sim = LeesEdwardsSimulation(
-        paper_state((edge, edge), seed), fluid(), gamma_dot, seed=seed
+        paper_state((edge,) * dim, seed), fluid(dim), gamma_dot, seed=seed
     )
     sim.run(1000)
     samp = StressSampler(period=period, streaming=sim.streaming_velocity)
@@ -247,23 +247,30 @@ def test_flow_curve_is_flat():
 
 
 # -- boundary-condition method (vrheo.flow, issue 3) --------------------------------
-def boundary_method_run(flow, rate, steps, l=4.8, l_bc=1.6, l_0=1.6, seed=1):
-    """Core stress series and measured core gradient of a boundary-condition flow."""
+def boundary_method_run(
+    flow, rate, steps, l=4.8, l_bc=1.6, l_0=1.6, seed=1, dim=2, start=2000
+):
+    """Core stress series and measured core gradient of a boundary-condition flow.
+
+    ``flow``: "shear", "extension" (planar) or "uniaxial" (3D).
+    """
     from vrheo.flow.domain import FlowDomain
-    from vrheo.flow.fields import planar_extension, simple_shear
+    from vrheo.flow.fields import planar_extension, simple_shear, uniaxial_extension
     from vrheo.flow.imposition import VelocityImposition
     from vrheo.flow.metrics import FlowFieldSampler
 
-    dom = FlowDomain(l, l_bc, l_0, 0.2, 2)
-    make = simple_shear if flow == "shear" else planar_extension
-    field = make(rate, 2, x_c=dom.center[:2])
-    fl = fluid()
+    dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
+    if flow == "uniaxial":
+        field = uniaxial_extension(rate, x_c=dom.center)
+    else:
+        make = simple_shear if flow == "shear" else planar_extension
+        field = make(rate, dim, x_c=dom.center[:dim])
+    fl = fluid(dim)
     st = dom.build(fl, seed, field=field, flow_init="inner")
     U = float(np.abs(field.evaluate(st.pos)).max())
     sim = vr.Simulation(st, fl, seed=seed, v_flow=U)
-    start = 2000
     samp = StressSampler(
-        (dom.core_lo[:2], dom.core_hi[:2]),
+        (dom.core_lo[:dim], dom.core_hi[:dim]),
         period=10,
         streaming=field.evaluate,
         start=start,
@@ -315,3 +322,32 @@ def test_boundary_method_planar_extension_trouton(bc_shear):
     print(f"measured L = {fit['L'].tolist()}; Trouton vs measured eta_s = {tr}")
     assert abs(tr.mean - 4.0) < 0.2
     assert tr.covers(4.0, 2.0)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_boundary_method_uniaxial_extension_trouton_3d():
+    """3D uniaxial extension through the boundary conditions: Trouton ratio 3.
+
+    eta_U = [s_xx - (s_yy + s_zz)/2] / eps_measured (core fit), against the 3D
+    fluid's own shear viscosity from Lees-Edwards (4096 particles). Core 2h,
+    shell 2h, buffer h (32 768 particles), eps_dot = 2 (Ma 0.08): about 40 min
+    on two cores in all.
+    """
+    from vrheo.measure.rheology import uniaxial_extensional_viscosity
+
+    eta_s, parts, _ = lees_edwards_viscosity(2.0, 3.2, 8000, period=5, dim=3)
+    S, fit = boundary_method_run(
+        "uniaxial", 2.0, 6000, l=1.6, l_bc=1.6, l_0=0.8, seed=6, dim=3, start=1000
+    )
+    e_meas = MeanWithError(fit["L"][0, 0], fit["stderr"][0, 0])
+    eta_U = uniaxial_extensional_viscosity(S, e_meas)
+    tr = trouton_ratio(eta_U, eta_s)
+    tr_in = uniaxial_extensional_viscosity(S, 2.0).scaled(1 / ETA)
+    RESULTS["bc_trouton_3d"] = tr
+    print(f"\n3D LE gamma_dot = 2: eta_s/eta = {eta_s.scaled(1 / ETA)}")
+    print(f"3D uniaxial: measured L diag = {np.diag(fit['L']).tolist()}")
+    print(f"  +- {np.diag(fit['stderr']).tolist()}; eta_U = {eta_U}")
+    print(f"  Trouton vs measured eta_s = {tr}; eta_U(imposed)/eta = {tr_in}")
+    assert abs(tr.mean - 3.0) < 0.21
+    assert tr.covers(3.0, 2.0)

@@ -106,10 +106,9 @@ def density_fluctuation(dmap, mask=None):
     return float(np.abs(c / c.mean() - 1).max())
 
 
-@pytest.mark.validation
-@pytest.mark.parametrize("case", ["wall", "corner", "open"])
-def test_wall_flows_run_stably(case):
-    sim, dmap, pen, field, dom = wall_flow(case, 3000)
+def check_stable(case, steps):
+    """Run `case` for `steps` and check density fluctuations and penetration."""
+    sim, dmap, pen, field, dom = wall_flow(case, steps)
     mask = None
     if case == "corner":
         # leave out the bins inside the corner wall and within h of it
@@ -134,9 +133,13 @@ def test_wall_flows_run_stably(case):
 
 
 @pytest.mark.validation
+@pytest.mark.parametrize("case", ["wall", "corner", "open"])
+def test_wall_flows_run_stably(case):
+    check_stable(case, 3000)
+
+
+@pytest.mark.validation
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["wall", "corner"])
+@pytest.mark.parametrize("case", ["wall", "corner", "open"])
 def test_wall_flows_stable_for_1e5_steps(case):
-    sim, dmap, pen, _, _ = wall_flow(case, 100_000)
-    assert density_fluctuation(dmap) < 0.05
-    assert pen.n_penetrations == 0
+    check_stable(case, 100_000)

@@ -138,50 +138,72 @@ def test_poiseuille_flow_in_walled_channel():
     assert err / ETA < 0.04
 
 
-@pytest.mark.validation
-@pytest.mark.slow
-@pytest.mark.xfail(
-    reason="measured 7.5 % of U at t = 0.1 H^2/nu (target 5 %): the series assumes "
-    "no slip at the geometric wall faces; the frozen rough wall has a depletion "
-    "layer and slip ~0.1-0.2 h, which matter most while the profile is steep",
-    strict=False,
-)
-def test_couette_startup_follows_series_solution():
-    U = 8.0
+def couette_startup_profiles(n_rep, seed0=100, U=8.0, n_bins=10, window=0.05):
+    """Ensemble of start-up profiles of walled Couette flow (physics.md 10).
+
+    The fluid is at rest; at t = 0 the top wall starts to move with U. Each
+    replica samples the slab-averaged x velocity every 2 steps within
+    ``t (1 +- window)`` of each target time; the series is averaged over the
+    same sample times and over each bin, so the window and the bin width add
+    no bias. Returns (times, per-replica measured profiles, per-replica series
+    profiles), each profile (n_bins,), in units of U.
+    """
     nu = ETA / 1.0
     times = [0.1 * H**2 / nu, 0.5 * H**2 / nu, 2.0 * H**2 / nu]
-    profiles = {t: [] for t in times}
-    for seed in range(4):
-        sim, walls, pen = channel(0.0, seed=10 + seed)
+    edges = np.linspace(W, LY - W, n_bins + 1)
+    y_sub = np.linspace(0, 1, 21)[None, :] * (edges[1:] - edges[:-1])[:, None]
+    y_sub = (y_sub + edges[:-1, None]).ravel() - W
+    meas = {t: [] for t in times}
+    theo = {t: [] for t in times}
+    for rep in range(n_rep):
+        sim, walls, pen = channel(0.0, seed=seed0 + rep)
         st = sim.state
         top = np.isin(st.tag, walls[1].tags)
         st.vel[top, 0] = U
         walls[1].velocity = (U, 0.0, 0.0)
         sim.invalidate_forces()
         t0 = sim.time
-        prof_edges = np.linspace(W, LY - W, 11)
         for t in times:
-            target = t0 + t
-            acc = np.zeros(10)
-            cnt = np.zeros(10)
-            # average over a short window centred on t (5 % of t)
-            sim.run(max(0, int((target - 0.025 * t - sim.time) / sim.dt)))
-            while sim.time < target + 0.025 * t:
-                sim.run(5)
+            acc = np.zeros(n_bins)
+            cnt = np.zeros(n_bins)
+            th = np.zeros(n_bins)
+            n_samples = 0
+            sim.run(max(0, int((t0 + t * (1 - window) - sim.time) / sim.dt)))
+            while sim.time < t0 + t * (1 + window):
+                sim.run(2)
                 mob = st.frozen == 0
-                k = np.digitize(st.pos[mob, 1], prof_edges) - 1
-                ok = (k >= 0) & (k < 10)
-                acc += np.bincount(k[ok], st.vel[mob, 0][ok], 10)
-                cnt += np.bincount(k[ok], minlength=10)
-            profiles[t].append(acc / cnt)
+                k = np.digitize(st.pos[mob, 1], edges) - 1
+                ok = (k >= 0) & (k < n_bins)
+                acc += np.bincount(k[ok], st.vel[mob, 0][ok], n_bins)
+                cnt += np.bincount(k[ok], minlength=n_bins)
+                series = couette_startup_profile(y_sub, sim.time - t0, U, H, nu)
+                th += series.reshape(n_bins, -1).mean(axis=1)
+                n_samples += 1
+            meas[t].append(acc / cnt / U)
+            theo[t].append(th / n_samples / U)
         assert pen.n_penetrations == 0
-    yc = 0.5 * (prof_edges[1:] + prof_edges[:-1])
-    devs = []
+    return times, meas, theo
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_couette_startup_follows_series_solution():
+    """Start-up profile vs the series at t = 0.1, 0.5, 2 H^2/nu within 5 % of U.
+
+    48 replicas (~10 min on one core): the ensemble standard error per bin is
+    below 1 % of U, so a 5 % deviation is resolved.
+    """
+    times, meas, theo = couette_startup_profiles(48)
     for t in times:
-        v = np.mean(profiles[t], axis=0)
-        theory = couette_startup_profile(yc - W, t, U, H, nu)
-        devs.append(np.abs(v - theory).max() / U)
+        v = np.array(meas[t])
+        th = np.mean(theo[t], axis=0)
+        dev = v.mean(axis=0) - th
+        sem = v.std(axis=0, ddof=1) / np.sqrt(len(v))
+        k = int(np.argmax(np.abs(dev)))
         print(
-            f"t = {t / (H**2 / nu):.1f} H^2/nu: max |v - series| / U = {devs[-1]:.3f}"
+            f"t = {t / (H**2 / ETA):.1f} H^2/nu: max |v - series| / U = "
+            f"{abs(dev[k]):.4f} +- {sem[k]:.4f} (bin {k}); max sem {sem.max():.4f}"
         )
-    assert max(devs) < 0.05
+        print("  v/U    ", np.round(v.mean(axis=0), 3))
+        print("  series ", np.round(th, 3))
+        assert np.abs(dev).max() < 0.05
