@@ -211,15 +211,22 @@ def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
 
 
 @pytest.mark.validation
+@pytest.fixture(scope="module")
+def references_long():
+    """LE 8 x 8 at gamma_dot = 1 (30000 steps) and RP L_y = 12.8 (40000 steps)."""
+    le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
+    rp, _ = poiseuille_viscosity(3.0, 12.8, 40000, edge_x=2.0, warm=3000)
+    return le, parts, rp
+
+
 @pytest.mark.slow
-def test_reference_methods_long():
+def test_reference_methods_long(references_long):
     """LE (8 x 8 box, gamma_dot = 1) and RP (L_y = 12.8, k h = 0.39) agree.
 
     Small boxes are avoided on purpose: a 4 x 4 LE box reads ~3 % high and a
     4 x 4 RP box probes k h = 1.26 (see docs/validation.md).
     """
-    le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
-    rp, _ = poiseuille_viscosity(3.0, 12.8, 40000, edge_x=2.0, warm=3000)
+    le, parts, rp = references_long
     RESULTS["le_gamma1_long"] = le.scaled(1 / ETA)
     RESULTS["rp_g3_long"] = rp.scaled(1 / ETA)
     print(
@@ -228,6 +235,32 @@ def test_reference_methods_long():
     print(f"RP L_y=12.8 g=3: eta/eta_in = {rp.scaled(1 / ETA)}")
     assert agree_within(le, rp, 2.0), (le, rp)
     assert le.rel_sem < 0.03 and rp.rel_sem < 0.03
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_boundary_method_agrees_with_references_within_3_percent(references_long):
+    """Question (1) of issue 4: the BC method measures the fluid's own viscosity.
+
+    BC simple shear at gamma_dot = 1 (measured core rate), 1e5 steps, against
+    Lees-Edwards and reverse Poiseuille of the same fluid: the ratio must be
+    within 3 % of 1 and its combined standard error below 1.5 %, so that the
+    statement is resolved by the data (~15 min on one core).
+    """
+    le, _, rp = references_long
+    S, fit = boundary_method_run("shear", 1.0, 100_000, seed=11)
+    g_meas = MeanWithError(fit["L"][0, 1], fit["stderr"][0, 1])
+    bc = shear_viscosity(S, g_meas)
+    print(
+        f"\nBC shear 1e5 steps: gamma_dot measured {g_meas}, eta_s/eta = "
+        f"{bc.scaled(1 / ETA)}"
+    )
+    for name, ref in (("LE 8x8", le), ("RP 12.8", rp)):
+        ratio = bc.mean / ref.mean
+        err = ratio * np.hypot(bc.rel_sem, ref.rel_sem)
+        print(f"  BC / {name} = {ratio:.4f} +- {err:.4f} (ref {ref.scaled(1 / ETA)})")
+        assert abs(ratio - 1.0) < 0.03
+        assert err < 0.015
 
 
 @pytest.mark.validation
