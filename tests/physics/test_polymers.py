@@ -240,6 +240,50 @@ def test_melt_shear_rheology_and_chain_statistics():
     assert _lower(m4["R2"], m4f["R2"])
 
 
+def melt_relaxation_time(N: int, seed: int = 1, n_samples: int = 2000) -> float:
+    """End-to-end relaxation time of a 2D melt at rest (4 x 4 box, dt 5e-4).
+
+    4000 equilibration steps, then R of every chain every 10 steps
+    (``end_to_end_autocorrelation`` / ``relaxation_time``).
+    """
+    from vrheo.measure.chains import (
+        chain_snapshot,
+        end_to_end_autocorrelation,
+        relaxation_time,
+    )
+    from vrheo.polymers import build_melt
+
+    fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
+    st, bonds = build_melt(vr.Box((4.0, 4.0)), 0.2, N, seed=seed)
+    sim = vr.Simulation(st, fl, seed=seed, dt=5e-4)
+    sim.add(bonds)
+    sim.run(4000)
+    R = []
+    for _ in range(n_samples):
+        sim.run(10)
+        R.append(chain_snapshot(sim, bonds.chain_tags)[0])
+    C = end_to_end_autocorrelation(np.array(R), 400)
+    return relaxation_time(C, 10 * sim.dt)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_melt_relaxation_times_set_the_onset_of_shear_thinning():
+    """tau_R of N = 2, 4 melts (~2 min at 1 thread; docs/validation.md).
+
+    The Weissenberg number Wi = gamma_dot tau_R says where shear thinning can
+    start (Wi ~ 1): tau_R grows with N (Rouse-like, ~N^2), and over
+    gamma_dot = 0.1-1 both melts have Wi < 1 (Newtonian plateau).
+    """
+    tau2 = melt_relaxation_time(2)
+    tau4 = melt_relaxation_time(4)
+    print(f"\ntau_R: N = 2 {tau2:.3f}, N = 4 {tau4:.3f}; Wi at gamma_dot = 1, 3, 10:")
+    print(f"  N = 2: {[round(g * tau2, 2) for g in (1, 3, 10)]}")
+    print(f"  N = 4: {[round(g * tau4, 2) for g in (1, 3, 10)]}")
+    assert 2.0 < tau4 / tau2 < 6.0
+    assert tau4 * 1.0 < 1.0
+
+
 def extension_measurement(
     N: int,
     eps_dot: float,

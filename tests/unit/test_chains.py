@@ -150,3 +150,22 @@ def test_sampler_region_selects_chains():
     cs_none = ChainSampler(ct, period=1, region=([3.0, 3.5, 0.0], [3.5, 4.0, 0.0]))
     cs_none(sim)
     assert cs_none.n_samples == 0
+
+
+def test_end_to_end_relaxation_time_of_an_ornstein_uhlenbeck_process():
+    """C(t) and tau of vectors with exact exponential memory exp(-t/tau)."""
+    from vrheo.measure.chains import end_to_end_autocorrelation, relaxation_time
+
+    rng = np.random.default_rng(1)
+    tau, dt, n, nc = 0.5, 0.02, 20000, 50
+    a = np.exp(-dt / tau)
+    R = np.zeros((n, nc, 3))
+    R[0] = rng.normal(size=(nc, 3))
+    for t in range(1, n):
+        R[t] = a * R[t - 1] + np.sqrt(1 - a * a) * rng.normal(size=(nc, 3))
+    C = end_to_end_autocorrelation(R, 400)
+    assert C[0] == 1.0
+    np.testing.assert_allclose(C[:20], np.exp(-dt / tau * np.arange(20)), atol=0.01)
+    assert abs(relaxation_time(C, dt) / tau - 1) < 0.05
+    with pytest.raises(ValueError, match="does not decay"):
+        relaxation_time(C[:5], dt)

@@ -305,3 +305,53 @@ class ChainSampler:
         self.bond_hist = np.array(d[f"{prefix}bond_hist"], dtype=np.int64)
         self.bond_outside = int(d[f"{prefix}bond_outside"])
         self.theta_hist = np.array(d[f"{prefix}theta_hist"], dtype=np.int64)
+
+
+# -- relaxation ----------------------------------------------------------------
+def end_to_end_autocorrelation(
+    R_series: np.ndarray, max_lag: int | None = None
+) -> np.ndarray:
+    """Normalised end-to-end autocorrelation ``C(k) = <R(t).R(t+k)> / <R.R>``.
+
+    ``R_series`` is ``(n_samples, n_chains, 3)`` (equally spaced samples of a
+    fixed set of chains, e.g. :func:`chain_snapshot` every few steps); the
+    average runs over chains and time origins (FFT, unbiased ``1/(n - k)``
+    normalisation). Returns ``C`` for lags ``0 .. max_lag`` (default n/4).
+    """
+    R = np.asarray(R_series, dtype=np.float64)
+    if R.ndim != 3 or R.shape[0] < 4:
+        raise ConfigError("R_series", R.shape, "(n_samples >= 4, n_chains, 3)")
+    n = R.shape[0]
+    max_lag = n // 4 if max_lag is None else int(max_lag)
+    if not 1 <= max_lag < n:
+        raise ConfigError("max_lag", max_lag, f"1 <= max_lag < {n}")
+    nfft = 1 << math.ceil(math.log2(2 * n))
+    F = np.fft.rfft(R, n=nfft, axis=0)
+    acf = np.fft.irfft(F * np.conj(F), n=nfft, axis=0)[: max_lag + 1]
+    acf = acf.sum(axis=(1, 2)) / (n - np.arange(max_lag + 1)) / R.shape[1]
+    return acf / acf[0]
+
+
+def relaxation_time(acf: np.ndarray, dt_sample: float, cutoff: float = 0.05) -> float:
+    """Integral relaxation time ``tau = int_0 C(t) dt`` [time].
+
+    Trapezoidal integral of the autocorrelation ``acf`` (lag spacing
+    ``dt_sample``) up to its first drop below ``cutoff`` (noise beyond it
+    would only add variance), plus the exponential tail ``cutoff * tau_tail``
+    estimated from the local decay rate there. For ``acf = exp(-t/tau)`` this
+    returns ``tau``. The Weissenberg number of a flow is ``Wi = rate * tau``.
+    """
+    c = np.asarray(acf, dtype=np.float64)
+    below = np.nonzero(c < cutoff)[0]
+    if below.size == 0 or below[0] < 2:
+        raise ValueError(
+            "the autocorrelation does not decay below the cutoff within the "
+            "lags given: sample longer or at a coarser interval"
+        )
+    k = int(below[0])
+    tau = float(np.sum(0.5 * (c[1:k] + c[: k - 1])) * dt_sample)
+    # remaining area of an exponential tail from the last point above cutoff
+    c1, c0 = c[k - 1], c[k - 2]
+    if 0 < c1 < c0:
+        tau += c1 * dt_sample / math.log(c0 / c1)
+    return tau
