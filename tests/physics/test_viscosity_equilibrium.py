@@ -76,3 +76,42 @@ def test_transverse_current_autocorrelation_recovers_eta():
     r1 = res[0]
     assert abs(r1.eta - 3.0) < 0.10 * 3.0
     assert abs(r1.c0_over_NmkT - 1.0) < 0.1
+
+
+def shear_wave_viscosity(edge, n_rep, seed0=100):
+    """eta (mean, sem over replicas) of shear waves of wavelength ``edge``.
+
+    The decay is followed down to 0.3 of the initial amplitude; t_end scales
+    with 1/(nu k^2) so every edge samples the same part of the decay.
+    """
+    t_end = 0.6 * (edge / 8.0) ** 2
+    amps = []
+    for r in range(n_rep):
+        a, dts, k = shear_wave_rate(seed0 + r, edge=edge, t_end=t_end)
+        amps.append(a)
+    amps = np.array(amps)
+    nu = np.array([fit_decay_rate(a, dts, floor=0.3) for a in amps]) / k**2
+    return nu.mean(), nu.std(ddof=1) / np.sqrt(n_rep), k
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_shear_wave_viscosity_extrapolated_to_zero_wavenumber():
+    """Boundary-free eta at k -> 0 to ~2 % (issue 4, question 1; ~15 min).
+
+    SDPD's transverse viscosity depends on k (docs/validation.md: the
+    equilibrium ACF reads 2.79 at kh = 1.26, 2.97 at kh = 0.63). Shear waves
+    at kh = 0.63 (8 x 8, 320 replicas) and 1.26 (4 x 4, 120 replicas),
+    extrapolated with eta(k) = eta_0 + a k^2: eta_0 = (4 eta(k_1) - eta(2 k_1))/3.
+    """
+    e8, s8, k8 = shear_wave_viscosity(8.0, 320)
+    e4, s4, k4 = shear_wave_viscosity(4.0, 120, seed0=1000)
+    eta0 = (4 * e8 - e4) / 3
+    err0 = np.hypot(4 * s8, s4) / 3
+    print(
+        f"\nshear waves: kh = {k8 * 0.8:.3f}: eta = {e8:.4f} +- {s8:.4f}; "
+        f"kh = {k4 * 0.8:.3f}: eta = {e4:.4f} +- {s4:.4f}; "
+        f"k -> 0: eta_0 = {eta0:.4f} +- {err0:.4f} (eta_0/eta = {eta0 / 3:.4f})"
+    )
+    assert abs(eta0 / 3.0 - 1.0) < 0.10
+    assert err0 / eta0 < 0.02
