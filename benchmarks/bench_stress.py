@@ -18,7 +18,8 @@ repeated and the fastest repetition kept (the machine is shared):
   (noisier on a shared machine; for reference).
 
 Cases: ``core`` (one bin = the central half of each edge, the default use),
-``box`` (whole box, one bin), ``slabs20`` (20 slabs across the core).
+``box`` (whole box, one bin), ``slabs20`` (20 slabs across the core), and
+each ``*_norandom`` without the random virial (``random_virial=False``).
 Targets (issue 4): every step < 30 %, every 10 steps < 5 % (one-bin core).
 Writes ``benchmarks/results/bench_stress.json`` with the machine information.
 """
@@ -77,9 +78,15 @@ def main() -> None:
         "slabs20": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
     }
     bins = {"core": 1, "box": 1, "slabs20": (1, 20)}
+    # the same three without the random virial (StressSampler(random_virial=
+    # False): zero-mean part left out, pair random numbers skipped)
+    for name in list(regions):
+        regions[name + "_norandom"] = regions[name]
+        bins[name + "_norandom"] = bins[name]
+    rand = {name: not name.endswith("_norandom") for name in regions}
     # warm up every sampler kernel once
     for name in regions:
-        s = StressSampler(regions[name], bins[name], period=1)
+        s = StressSampler(regions[name], bins[name], period=1, random_virial=rand[name])
         sim.add(s)
         sim.run(2)
         sim.operations.remove(s)
@@ -88,7 +95,7 @@ def main() -> None:
     t_step = time_per_step(sim, args.steps, args.repeats)
     results["step"] = t_step
     for name in regions:
-        s = StressSampler(regions[name], bins[name], period=1)
+        s = StressSampler(regions[name], bins[name], period=1, random_virial=rand[name])
         s.attach(sim)
         best = float("inf")
         for _ in range(args.repeats):
@@ -98,7 +105,9 @@ def main() -> None:
             best = min(best, (time.perf_counter() - t0) / args.steps)
         results[f"sample_{name}"] = best
         for every in (1, 10):
-            s = StressSampler(regions[name], bins[name], period=every)
+            s = StressSampler(
+                regions[name], bins[name], period=every, random_virial=rand[name]
+            )
             sim.add(s)
             t = time_per_step(sim, args.steps, args.repeats)
             sim.operations.remove(s)
@@ -134,7 +143,10 @@ def main() -> None:
             "python": platform.python_version(),
         },
     }
-    print(f"N = {sim.state.n}, dt = {sim.dt:.3g}, bare step {t_ref * 1e3:.3f} ms")
+    print(
+        f"N = {sim.state.n}, dt = {sim.dt:.3g}, bare step {t_ref * 1e3:.3f} ms "
+        f"({sim.state.n / t_ref:.3g} particle-steps/s)"
+    )
     for k, v in rel.items():
         tgt = targets.get(k)
         flag = "" if tgt is None else f"  (target < {tgt:.0%}: {v < tgt})"

@@ -306,3 +306,29 @@ def test_one_bin_regions_tiling_the_box_sum_to_global(which, sheared_sim, sim3d)
         total += ik_stress(sim, (lo, hi), 1, stream)[0] * vol
     glob = global_virial_stress(sim, stream)
     np.testing.assert_allclose(total / np.prod(L), glob, rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("which", ["sheared", "3d"])
+@pytest.mark.parametrize("bins", [1, 2])
+def test_without_random_virial_other_parts_are_bitwise_unchanged(
+    which, bins, sheared_sim, sim3d
+):
+    """random=False: the random part is exactly 0, the other parts identical."""
+    sim = sheared_sim if which == "sheared" else sim3d
+    stream = getattr(sim, "streaming_velocity", None)
+    lo = 0.2 * sim.L[: sim.state.dim]
+    hi = 0.9 * sim.L[: sim.state.dim]
+    grid = BinGrid(sim.L, sim.state.dim, (lo, hi), bins)
+    full = ik_stress_sums(sim, grid, stream)
+    fast = ik_stress_sums(sim, grid, stream, random=False)
+    from vrheo.measure.stress import PART_RANDOM
+
+    assert np.abs(full[:, PART_RANDOM]).max() > 0.0
+    assert np.all(fast[:, PART_RANDOM] == 0.0)
+    keep = [p for p in range(N_PARTS) if p != PART_RANDOM]
+    assert np.array_equal(fast[:, keep], full[:, keep])
+    s = StressSampler((lo, hi), bins, streaming=stream, random_virial=False)
+    s(sim)
+    np.testing.assert_array_equal(
+        s.total_series()[0], total_stress(-fast.sum(axis=0) / grid.volume)
+    )

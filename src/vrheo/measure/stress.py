@@ -114,7 +114,9 @@ def pair_force_parts_at(
     dvz = vel[i, 2] - vel[j, 2]
     ti = tag[i]
     tj = tag[j]
-    xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind)
+    # sig_par = 0: the caller does not want the random part (it is then zero
+    # exactly), so the pair hash is skipped
+    xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind) if sig_par else 0.0
     s_C, s_D, s_R = sdpd_pair_scalars(
         r,
         1.0 / r,
@@ -136,7 +138,9 @@ def pair_force_parts_at(
     fRy = s_R * dy
     fRz = s_R * dz
     if a > 0.0:
-        x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
+        x1, x2, x3 = 0.0, 0.0, 0.0
+        if sig_perp:
+            x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
         inv_r = 1.0 / r
         q = sdpd_pair_perp(
             r,
@@ -1372,6 +1376,7 @@ def ik_stress_sums(
     streaming: StreamingFn | None = None,
     bonded=None,
     force_clipping: bool = False,
+    random: bool = True,
 ) -> np.ndarray:
     """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
 
@@ -1385,6 +1390,9 @@ def ik_stress_sums(
             of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
         force_clipping: use the general segment-clipping path even for the
             whole box as one bin (for tests).
+        random: evaluate the random-force virial; False leaves that part
+            exactly zero and skips the pair random numbers (cheaper; the
+            random virial has zero mean, physics.md 7).
 
     Returns:
         (n_bins, N_PARTS, 3, 3) sums [force length].
@@ -1392,6 +1400,9 @@ def ik_stress_sums(
     st = sim.state
     start, idx = half_neighbor_list(sim.nlist)
     out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
+    args = sim.pair_force_args()
+    if not random:  # (h2, inv_h, f0, a, b, sig_par, sig_perp, key, kind)
+        args = (*args[:5], 0.0, 0.0, *args[7:])
     if grid.n_bins == 1 and not force_clipping:
         acc = np.zeros((st.n, 27))
         one_bin_pair_virial_rows(
@@ -1409,7 +1420,7 @@ def ik_stress_sums(
             st.dim,
             sim.le_offset,
             sim.le_dv,
-            *sim.pair_force_args(),
+            *args,
             grid.exact_box,
             grid.lo,
             grid.hi,
@@ -1432,7 +1443,7 @@ def ik_stress_sums(
             st.dim,
             sim.le_offset,
             sim.le_dv,
-            *sim.pair_force_args(),
+            *args,
             grid.lo,
             grid.width,
             grid.nb,
@@ -1542,6 +1553,11 @@ class StressSampler:
             velocity, subtracted in the kinetic part (None = 0).
         bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``.
         start: first step sampled (samples with ``step < start`` are skipped).
+        random_virial: evaluate the random-force part (default). False leaves
+            it zero and skips the pair random numbers, ~1/4 cheaper; the
+            random virial has zero mean, so leaving it out is an unbiased
+            variance reduction (physics.md 7), the same as
+            ``total_series(include_random=False)``.
 
     Attributes after a run:
         ``n_samples``; ``mean`` (n_bins, N_PARTS, 3, 3) time-averaged stress
@@ -1557,11 +1573,13 @@ class StressSampler:
         streaming: StreamingFn | None = None,
         bonded=None,
         start: int = 0,
+        random_virial: bool = True,
     ) -> None:
         from ..errors import ConfigError
 
         if not (isinstance(period, int | np.integer) and period >= 1):
             raise ConfigError("period", period, "an integer >= 1")
+        self.random_virial = bool(random_virial)
         self.region = region
         self.bins = bins
         self.period = int(period)
@@ -1586,7 +1604,9 @@ class StressSampler:
         if self.grid is None:
             self.attach(sim)
         g = self.grid
-        sums = ik_stress_sums(sim, g, self.streaming, self.bonded)
+        sums = ik_stress_sums(
+            sim, g, self.streaming, self.bonded, random=self.random_virial
+        )
         self._sum += -sums / g.bin_volume
         self._series.append(-sums.sum(axis=0) / g.volume)
         self.steps.append(sim.state.step)
