@@ -210,7 +210,6 @@ def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
     assert agree_within(a, b, 2.0), (a, b)
 
 
-@pytest.mark.validation
 @pytest.fixture(scope="module")
 def references_long():
     """LE 8 x 8 at gamma_dot = 1 (30000 steps) and RP L_y = 12.8 (40000 steps)."""
@@ -219,6 +218,7 @@ def references_long():
     return le, parts, rp
 
 
+@pytest.mark.validation
 @pytest.mark.slow
 def test_reference_methods_long(references_long):
     """LE (8 x 8 box, gamma_dot = 1) and RP (L_y = 12.8, k h = 0.39) agree.
