@@ -212,9 +212,13 @@ def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
 
 @pytest.fixture(scope="module")
 def references_long():
-    """LE 8 x 8 at gamma_dot = 1 (30000 steps) and RP L_y = 12.8 (40000 steps)."""
+    """LE 8 x 8 at gamma_dot = 1 (30000 steps) and RP L_y = 12.8 (2e5 steps).
+
+    The long-wavelength RP profile relaxes in (L_y/2 pi)^2/nu ~ 1.4 time
+    units: 4e4 steps gave only ~6 independent samples (a 2 % error bar).
+    """
     le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
-    rp, _ = poiseuille_viscosity(3.0, 12.8, 40000, edge_x=2.0, warm=3000)
+    rp, _ = poiseuille_viscosity(3.0, 12.8, 200_000, edge_x=2.0, warm=3000)
     return le, parts, rp
 
 
