@@ -26,6 +26,7 @@ from numba import njit
 
 from ..errors import ConfigError
 from ..neighbors.verlet import minimum_image
+from .correlation import autocorrelation
 from .statistics import MeanWithError, mean_with_error, ratio_of
 
 #: isotropic reference of <theta> (2D: pi/4; 3D: <arccos|cos|> = 1 rad)
@@ -325,10 +326,7 @@ def end_to_end_autocorrelation(
     max_lag = n // 4 if max_lag is None else int(max_lag)
     if not 1 <= max_lag < n:
         raise ConfigError("max_lag", max_lag, f"1 <= max_lag < {n}")
-    nfft = 1 << math.ceil(math.log2(2 * n))
-    F = np.fft.rfft(R, n=nfft, axis=0)
-    acf = np.fft.irfft(F * np.conj(F), n=nfft, axis=0)[: max_lag + 1]
-    acf = acf.sum(axis=(1, 2)) / (n - np.arange(max_lag + 1)) / R.shape[1]
+    acf = autocorrelation(R, max_lag + 1).sum(axis=(1, 2))
     return acf / acf[0]
 
 
