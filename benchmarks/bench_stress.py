@@ -15,10 +15,15 @@ repeated and the fastest repetition kept (the machine is shared):
   best of ``--repeats`` chunks of ``--steps`` calls); the relative cost of
   sampling every ``k`` steps is ``t_sample / (k t_step)``;
 * ``end_to_end_<case>_every_<k>``: seconds per step with the sampler attached
-  (noisier on a shared machine; for reference).
+  (noisier on a shared machine; for reference);
+* ``step_with_fused_virial``: seconds per step when the force pass also sums
+  the whole-box virial (every step); the excess over ``step`` is added to the
+  ``box_fused`` sampler call in the relative cost.
 
 Cases: ``core`` (one bin = the central half of each edge, the default use),
-``box`` (whole box, one bin), ``slabs20`` (20 slabs across the core), and
+``box`` (whole box, one bin, in a pass of its own), ``box_fused`` (the same,
+summed inside the integrator's force pass: the default for the whole box),
+``slabs20`` (20 slabs across the core), and
 each ``*_norandom`` without the random virial (``random_virial=False``).
 Targets (issue 4): every step < 30 %, every 10 steps < 5 % (one-bin core).
 Writes ``benchmarks/results/bench_stress.json`` with the machine information.
@@ -50,6 +55,18 @@ def make_sim(edge: float, seed: int = 1) -> vr.Simulation:
     return vr.Simulation(st, vr.SDPDFluid(2, 0.8), seed=seed)
 
 
+class _WantsVirial:
+    """An operation that only asks the engine for the fused virial."""
+
+    period = 1
+
+    def wants_pair_virial(self, step: int) -> bool:
+        return True
+
+    def __call__(self, sim: vr.Simulation) -> None:
+        pass
+
+
 def time_per_step(sim: vr.Simulation, steps: int, repeats: int) -> float:
     """Fastest of ``repeats`` runs of ``steps`` steps, seconds per step."""
     best = float("inf")
@@ -75,18 +92,32 @@ def main() -> None:
     regions = {
         "core": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
         "box": None,
+        "box_fused": None,
         "slabs20": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
     }
-    bins = {"core": 1, "box": 1, "slabs20": (1, 20)}
-    # the same three without the random virial (StressSampler(random_virial=
-    # False): zero-mean part left out, pair random numbers skipped)
+    bins = {"core": 1, "box": 1, "box_fused": 1, "slabs20": (1, 20)}
+    # the same without the random virial (StressSampler(random_virial=False):
+    # zero-mean part left out, pair random numbers skipped)
     for name in list(regions):
         regions[name + "_norandom"] = regions[name]
         bins[name + "_norandom"] = bins[name]
     rand = {name: not name.endswith("_norandom") for name in regions}
+    # "box": the whole box in a pass of its own; "box_fused": the virial
+    # summed inside the integrator's force pass (the default for the box)
+    fused = {name: name.startswith("box_fused") for name in regions}
+
+    def sampler(name: str, every: int) -> StressSampler:
+        return StressSampler(
+            regions[name],
+            bins[name],
+            period=every,
+            random_virial=rand[name],
+            fused_virial=fused[name],
+        )
+
     # warm up every sampler kernel once
     for name in regions:
-        s = StressSampler(regions[name], bins[name], period=1, random_virial=rand[name])
+        s = sampler(name, 1)
         sim.add(s)
         sim.run(2)
         sim.operations.remove(s)
@@ -94,9 +125,19 @@ def main() -> None:
     results: dict[str, float] = {}
     t_step = time_per_step(sim, args.steps, args.repeats)
     results["step"] = t_step
+    # the force pass that also sums the virial (every step), without a sampler
+    want = _WantsVirial()
+    sim.add(want)
+    results["step_with_fused_virial"] = time_per_step(sim, args.steps, args.repeats)
+    sim.operations.remove(want)
     for name in regions:
-        s = StressSampler(regions[name], bins[name], period=1, random_virial=rand[name])
-        s.attach(sim)
+        s = sampler(name, 1)
+        if fused[name]:
+            sim.add(s)  # one step so that this step's fused virial exists
+            sim.run(1)
+            sim.operations.remove(s)
+        else:
+            s.attach(sim)
         best = float("inf")
         for _ in range(args.repeats):
             t0 = time.perf_counter()
@@ -105,9 +146,7 @@ def main() -> None:
             best = min(best, (time.perf_counter() - t0) / args.steps)
         results[f"sample_{name}"] = best
         for every in (1, 10):
-            s = StressSampler(
-                regions[name], bins[name], period=every, random_virial=rand[name]
-            )
+            s = sampler(name, every)
             sim.add(s)
             t = time_per_step(sim, args.steps, args.repeats)
             sim.operations.remove(s)
@@ -115,13 +154,21 @@ def main() -> None:
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2
     t_ref = min(t_step, t_step2)
+    extra_force = max(results["step_with_fused_virial"] - t_ref, 0.0)
+    results["fused_virial_in_force_pass"] = extra_force
     rel = {}
     for name in regions:
         for every in (1, 10):
-            rel[f"{name}_every_{every}"] = results[f"sample_{name}"] / (every * t_ref)
+            t_s = results[f"sample_{name}"] + (extra_force if fused[name] else 0.0)
+            rel[f"{name}_every_{every}"] = t_s / (every * t_ref)
             e2e = results[f"end_to_end_{name}_every_{every}"]
             rel[f"{name}_every_{every}_end_to_end"] = (e2e - t_ref) / t_ref
-    targets = {"core_every_1": 0.30, "core_every_10": 0.05}
+    targets = {
+        "core_every_1": 0.30,
+        "core_every_10": 0.05,
+        "box_fused_every_1": 0.30,
+        "box_fused_every_10": 0.05,
+    }
     out = {
         "benchmark": "bench_stress",
         "n_particles": sim.state.n,

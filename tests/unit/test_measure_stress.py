@@ -332,3 +332,37 @@ def test_without_random_virial_other_parts_are_bitwise_unchanged(
     np.testing.assert_array_equal(
         s.total_series()[0], total_stress(-fast.sum(axis=0) / grid.volume)
     )
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+def test_fused_whole_box_virial_equals_separate_pass(case):
+    """The virial summed in the force pass = the stress module's own pass."""
+    if case == "lees_edwards":
+        box = vr.Box((3.2, 3.2))
+        pos = vr.lattice_positions(box, 0.2)
+        n = pos.shape[0]
+        m = box.volume / n
+        st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, 1), mass=m)
+        sim = LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), 3.0, seed=2)
+    elif case == "a_term":
+        sim = make_fluid_sim(dim=3, edge=2.0, seed=2, dt=None, zeta=1.0)
+        assert sim.fluid.a > 0
+    else:
+        sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
+        if case == "frozen":
+            sim.state.frozen[:] = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
+    stream = getattr(sim, "streaming_velocity", None)
+    fused = StressSampler(None, period=3, streaming=stream, start=4)
+    apart = StressSampler(None, period=3, streaming=stream, start=4, fused_virial=False)
+    sim.add(fused)
+    sim.add(apart)
+    sim.run(18)
+    assert fused.steps == apart.steps == [6, 9, 12, 15, 18]
+    assert sim.pair_virial_step == 18  # the fused path was taken
+    a, b = fused.series, apart.series
+    scale = np.abs(b).max()
+    assert np.abs(b[:, 1:4]).max() > 1.0
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale)
+    # steps no sampler wants: no virial summed
+    sim.run(1)
+    assert sim.pair_virial_step == -1

@@ -1370,36 +1370,12 @@ def peculiar_velocity(
     return np.ascontiguousarray(vel - vbar)
 
 
-def ik_stress_sums(
-    sim,
-    grid: BinGrid,
-    streaming: StreamingFn | None = None,
-    bonded=None,
-    force_clipping: bool = False,
-    random: bool = True,
-) -> np.ndarray:
-    """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
-
-    Args:
-        sim: a ``Simulation`` after at least one completed step (the pair
-            forces are re-evaluated with ``state.vel_pred``, the velocities of
-            the step's dissipative forces; before the first step the engine
-            evaluates forces with ``state.vel`` instead).
-        grid: the bins. streaming: the streaming field (callable) or None.
-        bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``
-            of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
-        force_clipping: use the general segment-clipping path even for the
-            whole box as one bin (for tests).
-        random: evaluate the random-force virial; False leaves that part
-            exactly zero and skips the pair random numbers (cheaper; the
-            random virial has zero mean, physics.md 7).
-
-    Returns:
-        (n_bins, N_PARTS, 3, 3) sums [force length].
-    """
+def _pair_virial_pass(
+    sim, grid: BinGrid, force_clipping: bool, random: bool, out: np.ndarray
+) -> None:
+    """Add the pair virial per bin and part to ``out`` in a pass of its own."""
     st = sim.state
     start, idx = half_neighbor_list(sim.nlist)
-    out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
     args = sim.pair_force_args()
     if not random:  # (h2, inv_h, f0, a, b, sig_par, sig_perp, key, kind)
         args = (*args[:5], 0.0, 0.0, *args[7:])
@@ -1451,6 +1427,57 @@ def ik_stress_sums(
             min(N_CHUNKS, max(st.n, 1)),
             out,
         )
+
+
+def ik_stress_sums(
+    sim,
+    grid: BinGrid,
+    streaming: StreamingFn | None = None,
+    bonded=None,
+    force_clipping: bool = False,
+    random: bool = True,
+    fused: bool = True,
+) -> np.ndarray:
+    """Sums ``sum m v~ v~`` and ``sum ell f (x) r`` per bin and part (not /V).
+
+    Args:
+        sim: a ``Simulation`` after at least one completed step (the pair
+            forces are re-evaluated with ``state.vel_pred``, the velocities of
+            the step's dissipative forces; before the first step the engine
+            evaluates forces with ``state.vel`` instead). For the whole box as
+            one bin, the virial the engine summed in this step's force pass
+            (``sim.pair_virial``, when an operation asked for it) is used
+            instead of a second pass.
+        grid: the bins. streaming: the streaming field (callable) or None.
+        bonded: optional callable ``bonded(sim) -> (i_rows, j_rows, f_ij)``
+            of extra pair forces (e.g. FENE bonds) on ``i`` due to ``j``.
+        force_clipping: use the general segment-clipping path even for the
+            whole box as one bin (for tests).
+        random: evaluate the random-force virial; False leaves that part
+            exactly zero and skips the pair random numbers (cheaper; the
+            random virial has zero mean, physics.md 7).
+        fused: use the engine's fused virial of this step when there is one
+            (whole box, one bin); False always makes a pass of its own.
+
+    Returns:
+        (n_bins, N_PARTS, 3, 3) sums [force length].
+    """
+    st = sim.state
+    out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
+    fused = (
+        fused
+        and grid.n_bins == 1
+        and grid.exact_box
+        and not force_clipping
+        and getattr(sim, "pair_virial_step", -1) == st.step
+    )
+    if fused:
+        # the integrator's force pass of this step summed the virial already
+        out[0, 1:4] = sim.pair_virial.sum(axis=0).reshape(3, 3, 3)
+        if not random:
+            out[0, PART_RANDOM] = 0.0
+    else:
+        _pair_virial_pass(sim, grid, force_clipping, random, out)
     vpec = peculiar_velocity(st.vel, st.pos, streaming)
     bin_kinetic(
         st.pos, vpec, st.mass, st.frozen, grid.lo, grid.width, grid.nb, st.dim, out
@@ -1558,6 +1585,10 @@ class StressSampler:
             random virial has zero mean, so leaving it out is an unbiased
             variance reduction (physics.md 7), the same as
             ``total_series(include_random=False)``.
+        fused_virial: for the whole box as one bin (``region=None``, one
+            bin), let the engine sum the pair virial inside the force pass of
+            the sampled steps (default) instead of a second pass over the
+            pairs; the same forces, summed in another order (round-off).
 
     Attributes after a run:
         ``n_samples``; ``mean`` (n_bins, N_PARTS, 3, 3) time-averaged stress
@@ -1574,12 +1605,15 @@ class StressSampler:
         bonded=None,
         start: int = 0,
         random_virial: bool = True,
+        fused_virial: bool = True,
     ) -> None:
         from ..errors import ConfigError
 
         if not (isinstance(period, int | np.integer) and period >= 1):
             raise ConfigError("period", period, "an integer >= 1")
         self.random_virial = bool(random_virial)
+        self.fused_virial = bool(fused_virial)
+        self._fused = False
         self.region = region
         self.bins = bins
         self.period = int(period)
@@ -1596,6 +1630,15 @@ class StressSampler:
         """Build the bin grid for the simulation's box."""
         self.grid = BinGrid(sim.L, sim.state.dim, self.region, self.bins)
         self._sum = np.zeros((self.grid.n_bins, N_PARTS, 3, 3))
+        self._fused = (
+            self.fused_virial and self.grid.n_bins == 1 and self.grid.exact_box
+        )
+
+    def wants_pair_virial(self, step: int) -> bool:
+        """Whether the engine should sum the pair virial in the force pass of
+        ``step``: on this sampler's steps, when it samples the whole box as one
+        bin (then no second pass over the pairs is needed)."""
+        return self._fused and step >= self.start and step % self.period == 0
 
     def __call__(self, sim) -> None:
         """Sample the stress of the current (completed) step."""
@@ -1605,7 +1648,12 @@ class StressSampler:
             self.attach(sim)
         g = self.grid
         sums = ik_stress_sums(
-            sim, g, self.streaming, self.bonded, random=self.random_virial
+            sim,
+            g,
+            self.streaming,
+            self.bonded,
+            random=self.random_virial,
+            fused=self.fused_virial,
         )
         self._sum += -sums / g.bin_volume
         self._series.append(-sums.sum(axis=0) / g.volume)

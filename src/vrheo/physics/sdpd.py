@@ -221,6 +221,8 @@ def compute_sdpd_forces(
     key,
     noise_kind,
     force,
+    want_virial,
+    virial,
 ):
     """SDPD pair forces on every mobile particle (gather over the full list).
 
@@ -239,6 +241,14 @@ def compute_sdpd_forces(
         sig_par, sig_perp: sqrt(2 kT (a+b)/dt), sqrt(2 kT a/dt).
         key: step key of the SDPD random stream. noise_kind: rng.NOISE_*.
         force: (N,3) output [force].
+        want_virial: also accumulate the pair virial of this force pass.
+        virial: (N, 27) output when ``want_virial`` (zeroed by the caller),
+            ``virial[i, 9 p + 3 al + be] += w f^p_ij[al] r_ij[be]`` with p = 0,
+            1, 2 the conservative, dissipative and random parts and ``w`` =
+            1/2 for a mobile ``j`` (the pair is visited from both ends) and 1
+            for a frozen ``j`` (visited once): the rows sum to the whole-box
+            ``sum_{i<j} f_ij (x) r_ij`` of physics.md 7 that
+            ``measure.stress`` computes in a separate pass [force length].
     """
     n = pos.shape[0]
     c_par = a + b
@@ -248,6 +258,9 @@ def compute_sdpd_forces(
         fx = 0.0
         fy = 0.0
         fz = 0.0
+        c0 = c1 = c2 = c3 = c4 = c5 = 0.0
+        d0 = d1 = d2 = d3 = d4 = d5 = 0.0
+        e0 = e1 = e2 = e3 = e4 = e5 = 0.0
         if frozen[i] == 0:
             xi = pos[i, 0]
             yi = pos[i, 1]
@@ -293,6 +306,37 @@ def compute_sdpd_forces(
                 fx += s * dx
                 fy += s * dy
                 fz += s * dz
+                hw = 0.0
+                if want_virial:
+                    # fused whole-box virial (no second pass over the pairs):
+                    # the central parts s_p r (x) r are symmetric, summed in
+                    # registers as w_p (xx, xy, xz, yy, yz, zz)
+                    hw = 0.5 if frozen[j] == 0 else 1.0
+                    rxx = hw * dx * dx
+                    rxy = hw * dx * dy
+                    ryy = hw * dy * dy
+                    c0 += s_C * rxx
+                    c1 += s_C * rxy
+                    c3 += s_C * ryy
+                    d0 += s_D * rxx
+                    d1 += s_D * rxy
+                    d3 += s_D * ryy
+                    e0 += s_R * rxx
+                    e1 += s_R * rxy
+                    e3 += s_R * ryy
+                    if dim == 3:
+                        rxz = hw * dx * dz
+                        ryz = hw * dy * dz
+                        rzz = hw * dz * dz
+                        c2 += s_C * rxz
+                        c4 += s_C * ryz
+                        c5 += s_C * rzz
+                        d2 += s_D * rxz
+                        d4 += s_D * ryz
+                        d5 += s_D * rzz
+                        e2 += s_R * rxz
+                        e4 += s_R * ryz
+                        e5 += s_R * rzz
                 if use_perp:
                     x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
                     q = sdpd_pair_perp(
@@ -316,6 +360,31 @@ def compute_sdpd_forces(
                     fx += q[0] + q[3]
                     fy += q[1] + q[4]
                     fz += q[2] + q[5]
+                    if want_virial:
+                        rv = (dx, dy, dz)
+                        for al in range(dim):
+                            for be in range(dim):
+                                rb = hw * rv[be]
+                                virial[i, 9 + 3 * al + be] += q[al] * rb
+                                virial[i, 18 + 3 * al + be] += q[3 + al] * rb
         force[i, 0] = fx
         force[i, 1] = fy
         force[i, 2] = fz
+        if want_virial:
+            for p, w in enumerate(
+                (
+                    (c0, c1, c2, c3, c4, c5),
+                    (d0, d1, d2, d3, d4, d5),
+                    (e0, e1, e2, e3, e4, e5),
+                )
+            ):
+                o = 9 * p
+                virial[i, o + 0] += w[0]
+                virial[i, o + 1] += w[1]
+                virial[i, o + 2] += w[2]
+                virial[i, o + 3] += w[1]
+                virial[i, o + 4] += w[3]
+                virial[i, o + 5] += w[4]
+                virial[i, o + 6] += w[2]
+                virial[i, o + 7] += w[4]
+                virial[i, o + 8] += w[5]

@@ -155,6 +155,11 @@ class Simulation:
         w0, f0 = fluid.kernel_prefactors()
         self._w0, self._f0 = w0, f0
         self._forces_valid = False
+        # whole-box pair virial fused into the force pass, on the steps where
+        # an operation asks for it (``wants_pair_virial(step)``)
+        self.pair_virial: np.ndarray | None = None
+        self.pair_virial_step = -1
+        self._no_virial = np.zeros((1, 27))
 
     # -- set-up ----------------------------------------------------------------
     def add(self, op: object) -> None:
@@ -259,6 +264,17 @@ class Simulation:
         self._update_neighbors()  # may re-sort the state: read arrays after it
         self.compute_density()
         v = st.vel_pred if predictor else st.vel
+        # only the step's predictor pass: the forces the stress samples
+        want = predictor and any(
+            op.wants_pair_virial(st.step)
+            for op in self.operations
+            if hasattr(op, "wants_pair_virial")
+        )
+        if want:
+            if self.pair_virial is None or self.pair_virial.shape[0] != st.n:
+                self.pair_virial = np.zeros((st.n, 27))
+            else:
+                self.pair_virial[:] = 0.0
         compute_sdpd_forces(
             st.pos,
             v,
@@ -276,7 +292,10 @@ class Simulation:
             self.le_dv,
             *self.pair_force_args(),
             st.force,
+            want,
+            self.pair_virial if want else self._no_virial,
         )
+        self.pair_virial_step = st.step if want else -1
         for op in self.force_operations:
             op.add_forces(self)
         self._forces_valid = True
@@ -380,6 +399,7 @@ class Simulation:
         )
         self.nlist.n_builds = int(sc[7])
         self._forces_valid = bool(int(data["forces_valid"]))
+        self.pair_virial_step = -1
 
     def _advance_box(self, dt: float) -> None:
         """Hook for deforming/sliding boxes (Lees-Edwards); nothing by default."""
@@ -387,3 +407,4 @@ class Simulation:
     def invalidate_forces(self) -> None:
         """Mark forces stale (call after editing positions by hand)."""
         self._forces_valid = False
+        self.pair_virial_step = -1
