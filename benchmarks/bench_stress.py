@@ -16,9 +16,10 @@ repeated and the fastest repetition kept (the machine is shared):
   sampling every ``k`` steps is ``t_sample / (k t_step)``;
 * ``end_to_end_<case>_every_<k>``: seconds per step with the sampler attached
   (noisier on a shared machine; for reference);
-* ``step_with_fused_virial``: seconds per step when the force pass also sums
-  the whole-box virial (every step); the excess over ``step`` is added to the
-  ``box_fused`` sampler call in the relative cost.
+* ``force_pass`` / ``force_pass_with_fused_virial``: seconds per force pass
+  (``compute_forces``) without and with the whole-box virial summed in it,
+  interleaved on the same state; the excess is added to the ``box_fused``
+  sampler call in the relative cost.
 
 Cases: ``core`` (one bin = the central half of each edge, the default use),
 ``box`` (whole box, one bin, in a pass of its own), ``box_fused`` (the same,
@@ -65,6 +66,24 @@ class _WantsVirial:
 
     def __call__(self, sim: vr.Simulation) -> None:
         pass
+
+
+def force_pass_times(sim: vr.Simulation, calls: int, repeats: int) -> tuple:
+    """Fastest seconds per ``compute_forces(predictor=True)`` without and with
+    an operation asking for the fused virial, the two interleaved."""
+    want = _WantsVirial()
+    best = [float("inf"), float("inf")]
+    for _ in range(repeats):
+        for k in (0, 1):
+            if k:
+                sim.operations.append(want)
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                sim.compute_forces(predictor=True)
+            best[k] = min(best[k], (time.perf_counter() - t0) / calls)
+            if k:
+                sim.operations.remove(want)
+    return best[0], best[1]
 
 
 def time_per_step(sim: vr.Simulation, steps: int, repeats: int) -> float:
@@ -125,11 +144,11 @@ def main() -> None:
     results: dict[str, float] = {}
     t_step = time_per_step(sim, args.steps, args.repeats)
     results["step"] = t_step
-    # the force pass that also sums the virial (every step), without a sampler
-    want = _WantsVirial()
-    sim.add(want)
-    results["step_with_fused_virial"] = time_per_step(sim, args.steps, args.repeats)
-    sim.operations.remove(want)
+    # the force pass with and without the fused virial, interleaved on the
+    # same state (a difference of two noisy step timings is too noisy)
+    t_plain, t_fused = force_pass_times(sim, args.steps, args.repeats)
+    results["force_pass"] = t_plain
+    results["force_pass_with_fused_virial"] = t_fused
     for name in regions:
         s = sampler(name, 1)
         if fused[name]:
@@ -154,7 +173,7 @@ def main() -> None:
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2
     t_ref = min(t_step, t_step2)
-    extra_force = max(results["step_with_fused_virial"] - t_ref, 0.0)
+    extra_force = max(t_fused - t_plain, 0.0)
     results["fused_virial_in_force_pass"] = extra_force
     rel = {}
     for name in regions:
