@@ -210,15 +210,27 @@ def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
     assert agree_within(a, b, 2.0), (a, b)
 
 
+RP_SEEDS = (2, 3, 4, 5, 6)
+
+
 @pytest.fixture(scope="module")
 def references_long():
     """LE 8 x 8 at gamma_dot = 1 (30000 steps) and RP L_y = 12.8 (2e5 steps).
 
     The long-wavelength RP profile relaxes in (L_y/2 pi)^2/nu ~ 1.4 time
-    units: 4e4 steps gave only ~6 independent samples (a 2 % error bar).
+    units: 4e4 steps gave only ~6 independent samples (a 2 % error bar). RP
+    is run for RP_SEEDS and combined with the seed-to-seed standard error:
+    the single-run (pymbar) error bars of the profile fit are ~2.5x too small
+    (seeds 3 and 4 differ by 3 of them; docs/validation.md).
     """
     le, parts, _ = lees_edwards_viscosity(1.0, 8.0, 30000, period=2)
-    rp, _ = poiseuille_viscosity(3.0, 12.8, 200_000, edge_x=2.0, warm=3000)
+    runs = [
+        poiseuille_viscosity(3.0, 12.8, 200_000, seed=s, edge_x=2.0, warm=3000)[0]
+        for s in RP_SEEDS
+    ]
+    vals = np.array([r.mean for r in runs])
+    print(f"\nRP L_y=12.8 per seed {RP_SEEDS}: eta/eta_in = {(vals / ETA).round(4)}")
+    rp = MeanWithError(vals.mean(), vals.std(ddof=1) / np.sqrt(len(vals)), n=len(vals))
     return le, parts, rp
 
 
@@ -283,15 +295,14 @@ def test_boundary_method_agrees_with_lees_edwards_within_3_percent(
 
 @pytest.mark.validation
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="measured BC / RP = 1.030 +- 0.012 (session 2): at the 3 % limit; the "
-    "two references themselves differ by 2.5 +- 1.1 % (LE 1.051, RP 1.025)",
-    strict=False,
-)
 def test_boundary_method_agrees_with_reverse_poiseuille_within_3_percent(
     bc_shear_long, references_long
 ):
-    """The same against reverse Poiseuille (L_y = 12.8, kh = 0.39, 2e5 steps)."""
+    """The same against reverse Poiseuille (L_y = 12.8, kh = 0.39, 2e5 steps).
+
+    Session 3: RP over 5 seeds 1.034 +- 0.006 (seed-to-seed error), BC / RP =
+    1.021 +- 0.011 (one seed in session 2: 1.030 +- 0.012).
+    """
     _, _, rp = references_long
     ratio, err = _ratio(bc_shear_long, rp, "RP 12.8")
     assert err < 0.015
