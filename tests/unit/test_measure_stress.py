@@ -170,24 +170,30 @@ def test_whole_box_single_bin_equals_global_virial(which, sheared_sim, sim3d):
     np.testing.assert_allclose(clip, glob, rtol=0, atol=1e-11)
 
 
-@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
-def test_stress_pair_forces_equal_integrator_forces(case):
+def _case_sim(case: str):
+    """Small systems covering every branch of the pair force: periodic 2D,
+    Lees-Edwards, a > 0 (3D) and a frozen slab."""
     if case == "lees_edwards":
         box = vr.Box((3.2, 3.2))
         pos = vr.lattice_positions(box, 0.2)
         n = pos.shape[0]
         m = box.volume / n
         st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, 1), mass=m)
-        sim = LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), 3.0, seed=2)
-    elif case == "a_term":
+        return LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), 3.0, seed=2)
+    if case == "a_term":
         # zeta below (D+2)/D eta: a > 0 exercises sdpd_pair_perp
         sim = make_fluid_sim(dim=3, edge=2.0, seed=2, dt=None, zeta=1.0)
         assert sim.fluid.a > 0
-    else:
-        sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
-        if case == "frozen":
-            fr = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
-            sim.state.frozen[:] = fr
+        return sim
+    sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
+    if case == "frozen":
+        sim.state.frozen[:] = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
+    return sim
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+def test_stress_pair_forces_equal_integrator_forces(case):
+    sim = _case_sim(case)
     sim.run(25)
     st, nl = sim.state, sim.nlist
     f = np.zeros((st.n, 3))
@@ -337,20 +343,7 @@ def test_without_random_virial_other_parts_are_bitwise_unchanged(
 @pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
 def test_fused_whole_box_virial_equals_separate_pass(case):
     """The virial summed in the force pass = the stress module's own pass."""
-    if case == "lees_edwards":
-        box = vr.Box((3.2, 3.2))
-        pos = vr.lattice_positions(box, 0.2)
-        n = pos.shape[0]
-        m = box.volume / n
-        st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, 1), mass=m)
-        sim = LeesEdwardsSimulation(st, vr.SDPDFluid(2, 0.8), 3.0, seed=2)
-    elif case == "a_term":
-        sim = make_fluid_sim(dim=3, edge=2.0, seed=2, dt=None, zeta=1.0)
-        assert sim.fluid.a > 0
-    else:
-        sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
-        if case == "frozen":
-            sim.state.frozen[:] = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
+    sim = _case_sim(case)
     stream = getattr(sim, "streaming_velocity", None)
     fused = StressSampler(None, period=3, streaming=stream, start=4)
     apart = StressSampler(None, period=3, streaming=stream, start=4, fused_virial=False)
