@@ -1466,8 +1466,7 @@ def ik_stress_sums(
     out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
     fused = (
         fused
-        and grid.n_bins == 1
-        and grid.exact_box
+        and grid.exact_box  # (the whole box as one bin)
         and not force_clipping
         and getattr(sim, "pair_virial_step", -1) == st.step
     )
@@ -1630,9 +1629,8 @@ class StressSampler:
         """Build the bin grid for the simulation's box."""
         self.grid = BinGrid(sim.L, sim.state.dim, self.region, self.bins)
         self._sum = np.zeros((self.grid.n_bins, N_PARTS, 3, 3))
-        self._fused = (
-            self.fused_virial and self.grid.n_bins == 1 and self.grid.exact_box
-        )
+        # exact_box: the whole box as one bin
+        self._fused = self.fused_virial and self.grid.exact_box
 
     def wants_pair_virial(self, step: int) -> bool:
         """Whether the engine should sum the pair virial in the force pass of
