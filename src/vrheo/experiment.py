@@ -1514,25 +1514,13 @@ def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
     }
 
 
-def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
-    """Replica-averaged main quantity against the first numeric sweep axis."""
-    axes = list(spec["axes"])
-    if not axes or qty is None:
-        return None
-    x_name = next(
-        (a for a in axes if all(isinstance(v, int | float) for v in spec["axes"][a])),
-        None,
-    )
-    if x_name is None:
-        return None
+def _curve_points(
+    rows: list[tuple[float, float, float]],
+) -> tuple[list[float], list[float], list[float], list[int]]:
+    """Replica means and errors of ``(x, value, error)`` rows, sorted by x."""
     groups: dict[float, list[tuple[float, float]]] = {}
-    for row in table:
-        v = row.get("results", {}).get(qty)
-        if row.get("status") != "finished" or not v:
-            continue
-        groups.setdefault(float(row["overrides"][x_name]), []).append(
-            (v["value"], v["error"])
-        )
+    for x, v, e in rows:
+        groups.setdefault(x, []).append((v, e))
     xs = sorted(groups)
     vals, errs, nrep = [], [], []
     for x in xs:
@@ -1544,15 +1532,73 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
         e_out = float(arr[:, 0].std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
         errs.append(max(e_in, e_out))
         nrep.append(n)
-    return {
+    return xs, vals, errs, nrep
+
+
+def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
+    """Replica-averaged main quantity against the first numeric sweep axis.
+
+    With one varying axis: ``x``, ``value``, ``error``, ``replicas``. When
+    other axes vary too (a grid of rates x chain lengths, say), members are
+    never averaged across them: the curve holds one ``series`` entry per
+    combination of the other axes (``label``, ``fixed`` = their values, and
+    its own ``x``, ``value``, ``error``, ``replicas``), and no top-level
+    points.
+    """
+    axes = list(spec["axes"])
+    if not axes or qty is None:
+        return None
+    x_name = next(
+        (a for a in axes if all(isinstance(v, int | float) for v in spec["axes"][a])),
+        None,
+    )
+    if x_name is None:
+        return None
+    others = [
+        a for a in axes if a != x_name and len(set(map(str, spec["axes"][a]))) > 1
+    ]
+    by_series: dict[tuple, list[tuple[float, float, float]]] = {}
+    for row in table:
+        v = row.get("results", {}).get(qty)
+        if row.get("status") != "finished" or not v:
+            continue
+        key = tuple(row["overrides"][a] for a in others)
+        x = float(row["overrides"][x_name])
+        by_series.setdefault(key, []).append((x, v["value"], v["error"]))
+    curve: dict[str, Any] = {
         "x_name": x_name,
-        "x": xs,
-        "value": vals,
-        "error": errs,
-        "replicas": nrep,
         "quantity": qty,
         "reference": 1.0 if qty.endswith("_over_eta") else None,
     }
+    if not others:
+        xs, vals, errs, nrep = _curve_points(by_series.get((), []))
+        curve.update(x=xs, value=vals, error=errs, replicas=nrep)
+        return curve
+    series = []
+
+    def order(key: tuple) -> list[tuple[int, float, str]]:
+        # numeric values in numeric order (N = 2 before N = 16)
+        return [
+            (0, float(v), "") if isinstance(v, int | float) else (1, 0.0, str(v))
+            for v in key
+        ]
+
+    for key in sorted(by_series, key=order):
+        xs, vals, errs, nrep = _curve_points(by_series[key])
+        fixed = dict(zip(others, key, strict=True))
+        label = ", ".join(f"{a.rsplit('.', 1)[-1]} = {v}" for a, v in fixed.items())
+        series.append(
+            {
+                "label": label,
+                "fixed": fixed,
+                "x": xs,
+                "value": vals,
+                "error": errs,
+                "replicas": nrep,
+            }
+        )
+    curve["series"] = series
+    return curve
 
 
 #: results assembled against the sweep axis besides the main quantity
@@ -1580,7 +1626,7 @@ def _curves(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
         if not any(q in r.get("results", {}) for r in table):
             continue
         c = _flow_curve(spec, table, q)
-        if c is not None and c["x"]:
+        if c is not None and (c.get("x") or c.get("series")):
             out[q] = c
     return out
 

@@ -135,14 +135,16 @@ def shear_measurement(
     phi: float = 1.0,
     period: int = 20,
     dt: float = 5e-4,
+    lambda_max: float | None = None,
 ) -> dict:
     """2D FENE N-mers (paper fluid) under Lees-Edwards simple shear.
 
     ``N = 1``: pure solvent; ``phi = 1``: melt (``build_melt``), else solution
-    (``build_solution``). After ``n_equil`` steps, samples every ``period``
-    steps the IK stress of the whole box (bond part from
-    ``FENEBonds.pair_forces``; random virial left out, zero mean) and the
-    chain statistics. Returns a dict of ``[mean, sem, g]`` triples.
+    (``build_solution``); ``lambda_max`` default 1.5 h, ``k = 25 kT/lambda^2``.
+    After ``n_equil`` steps, samples every ``period`` steps the IK stress of
+    the whole box (bond part from ``FENEBonds.pair_forces``; random virial
+    left out, zero mean) and the chain statistics. Returns a dict of
+    ``[mean, sem, g]`` triples.
     """
     import time
 
@@ -155,9 +157,9 @@ def shear_measurement(
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
     bonds = None
     if N >= 2 and phi == 1.0:
-        st, bonds = build_melt(box, 0.2, N, seed=seed)
+        st, bonds = build_melt(box, 0.2, N, seed=seed, lambda_max=lambda_max)
     elif N >= 2:
-        st, bonds = build_solution(box, 0.2, N, phi, seed=seed)
+        st, bonds = build_solution(box, 0.2, N, phi, seed=seed, lambda_max=lambda_max)
     else:
         pos = vr.lattice_positions(box, 0.2)
         n = len(pos)
@@ -189,6 +191,7 @@ def shear_measurement(
         "seed": seed,
         "edge": edge,
         "n_chains": 0 if bonds is None else len(bonds.chain_tags),
+        "lambda_max": None if bonds is None else bonds.lambda_max,
     }
 
     def mw(x):
@@ -240,8 +243,14 @@ def test_melt_shear_rheology_and_chain_statistics():
     assert _lower(m4["R2"], m4f["R2"])
 
 
-def melt_relaxation_time(N: int, seed: int = 1, n_samples: int = 2000) -> float:
-    """End-to-end relaxation time of a 2D melt at rest (4 x 4 box, dt 5e-4).
+def melt_relaxation_time(
+    N: int,
+    seed: int = 1,
+    n_samples: int = 2000,
+    edge: float = 4.0,
+    lambda_max: float | None = None,
+) -> float:
+    """End-to-end relaxation time of a 2D melt at rest (``edge`` box, dt 5e-4).
 
     4000 equilibration steps, then R of every chain every 10 steps
     (``end_to_end_autocorrelation`` / ``relaxation_time``).
@@ -254,7 +263,9 @@ def melt_relaxation_time(N: int, seed: int = 1, n_samples: int = 2000) -> float:
     from vrheo.polymers import build_melt
 
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
-    st, bonds = build_melt(vr.Box((4.0, 4.0)), 0.2, N, seed=seed)
+    st, bonds = build_melt(
+        vr.Box((edge, edge)), 0.2, N, seed=seed, lambda_max=lambda_max
+    )
     sim = vr.Simulation(st, fl, seed=seed, dt=5e-4)
     sim.add(bonds)
     sim.run(4000)
@@ -365,16 +376,38 @@ def extension_measurement(
 
 
 if __name__ == "__main__":  # measurement driver for docs/validation.md
+    # shear:      N GAMMA_DOT N_STEPS [SEED EDGE N_EQUIL PHI] [key=value ...]
+    # extension:  extension N EPS_DOT N_STEPS [SEED] [key=value ...]
+    # relaxation: relaxation N [SEED] [key=value ...]
+    # key=value: any keyword of the measurement function (lambda_max=2.4,
+    # period=5, edge=8.0, ...), parsed as a Python literal
+    import ast
     import json
     import sys
 
-    a = sys.argv[1:]
-    if a[0] == "extension":  # extension N EPS_DOT N_STEPS [SEED]
-        seed = int(a[4]) if len(a) > 4 else 1
-        res = extension_measurement(int(a[1]), float(a[2]), int(a[3]), seed=seed)
-        print(json.dumps(res))
-        sys.exit(0)
-    kw = {"seed": 1, "edge": 4.0, "n_equil": 4000, "phi": 1.0}
-    for k, v in zip(("seed", "edge", "n_equil", "phi"), a[3:], strict=False):
-        kw[k] = type(kw[k])(v)
-    print(json.dumps(shear_measurement(int(a[0]), float(a[1]), int(a[2]), **kw)))
+    pos_args = [x for x in sys.argv[1:] if "=" not in x]
+    kw = {
+        k: ast.literal_eval(v)
+        for k, v in (x.split("=", 1) for x in sys.argv[1:] if "=" in x)
+    }
+    if pos_args[0] == "extension":
+        a = pos_args[1:]
+        if len(a) > 3:
+            kw["seed"] = int(a[3])
+        res = extension_measurement(int(a[0]), float(a[1]), int(a[2]), **kw)
+    elif pos_args[0] == "relaxation":
+        a = pos_args[1:]
+        if len(a) > 1:
+            kw["seed"] = int(a[1])
+        res = {"N": int(a[0]), **kw, "tau_R": melt_relaxation_time(int(a[0]), **kw)}
+    else:
+        a = pos_args
+        for k, t, v in zip(
+            ("seed", "edge", "n_equil", "phi"),
+            (int, float, int, float),
+            a[3:],
+            strict=False,
+        ):
+            kw[k] = t(v)
+        res = shear_measurement(int(a[0]), float(a[1]), int(a[2]), **kw)
+    print(json.dumps(res))

@@ -218,3 +218,52 @@ def test_sweep_curves_of_chain_statistics_and_report(tmp_path):
     alts = re.findall(r'alt="([^"]+)"', html)
     assert "chain orientation and stretch against rate" in alts
     assert "rheology against the rate" in alts
+
+
+def test_sweep_curves_keep_other_axes_apart(tmp_path):
+    """A grid of rates x chain lengths gives one series per N: members with
+    different N are never averaged together (the rates are the x axis)."""
+    from vrheo.analysis.report import write_report
+    from vrheo.experiment import _curves, _flow_curve
+
+    def row(eps, N, value):
+        return {
+            "member": f"eps={eps}_N={N}",
+            "status": "finished",
+            "overrides": {"flow.epsilon_dot": eps, "fluid.chains.N": N},
+            "replica": 0,
+            "results": {"eta_E": {"value": value, "error": 0.5}},
+        }
+
+    axes = {"flow.epsilon_dot": [0.5, 2.0], "fluid.chains.N": [16, 2, 4]}
+    spec = {"mode": "grid", "replicas": 1, "axes": axes}
+    table = [
+        row(e, N, 10.0 * N + e) for e in axes["flow.epsilon_dot"] for N in (16, 2, 4)
+    ]
+    c = _flow_curve(spec, table, "eta_E")
+    assert c["x_name"] == "flow.epsilon_dot" and "x" not in c
+    assert [s["fixed"] for s in c["series"]] == [
+        {"fluid.chains.N": 2},
+        {"fluid.chains.N": 4},
+        {"fluid.chains.N": 16},
+    ]
+    s4 = c["series"][1]
+    assert s4["label"] == "N = 4" and s4["x"] == [0.5, 2.0]
+    assert s4["value"] == pytest.approx([40.5, 42.0]) and s4["replicas"] == [1, 1]
+    # an axis with a single value is not a series axis
+    one = {"mode": "grid", "replicas": 1, "axes": {**axes, "fluid.chains.N": [4]}}
+    c1 = _flow_curve(
+        one, [r for r in table if r["overrides"]["fluid.chains.N"] == 4], "eta_E"
+    )
+    assert c1["x"] == [0.5, 2.0] and "series" not in c1
+    curves = _curves(spec, table, "eta_E")
+    summary = {
+        **spec,
+        "main_quantity": "eta_E",
+        "table": table,
+        "flow_curve": c,
+        "curves": curves,
+    }
+    (tmp_path / "sweep_results.json").write_text(json.dumps(summary))
+    html = Path(write_report(tmp_path)).read_text()
+    assert "flow curve" in re.findall(r'alt="([^"]+)"', html)

@@ -196,25 +196,41 @@ def stress_histogram_png(
     return _png(fig)
 
 
-def flow_curve_png(
-    rates: np.ndarray,
-    values: np.ndarray,
-    errors: np.ndarray,
-    xlabel: str = "rate",
-    ylabel: str = "eta_s",
-    reference: float | None = None,
-) -> bytes:
-    """Viscosity (or any result) against the rate with error bars (Fig. 11)."""
-    fig, axes = _figure(1, 1, size=3.6)
-    ax = axes[0]
-    ax.errorbar(rates, values, yerr=errors, fmt="o", capsize=3)
-    if reference is not None:
-        ax.axhline(reference, color="0.5", ls="--", lw=1, label="input")
+def curve_series(curve: dict) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(label, x, value, error)`` of each series of a sweep curve: its
+    ``series`` entries (other sweep axes varying), else its own points."""
+    parts = curve.get("series") or [dict(curve, label="")]
+    return [
+        (
+            str(p.get("label", "")),
+            np.asarray(p["x"], dtype=float),
+            np.asarray(p["value"], dtype=float),
+            np.asarray(p["error"], dtype=float),
+        )
+        for p in parts
+    ]
+
+
+def _curve_panel(ax, curve: dict, fmt: str, ylabel: str, ref_label: str) -> None:
+    parts = curve_series(curve)
+    for label, x, v, e in parts:
+        ax.errorbar(x, v, yerr=e, fmt=fmt, ms=4, capsize=3, label=label or None)
+    if curve.get("reference") is not None:
+        ax.axhline(curve["reference"], color="0.5", ls="--", lw=1, label=ref_label)
+    if len(parts) > 1 or curve.get("reference") is not None:
         _legend(ax)
-    if np.all(np.asarray(rates) > 0) and len(rates) > 1:
+    xs = np.concatenate([x for _, x, _, _ in parts]) if parts else np.array([])
+    if xs.size > 1 and np.all(xs > 0):
         ax.set_xscale("log")
-    ax.set_xlabel(xlabel)
+    ax.set_xlabel(curve.get("x_name", "rate"))
     ax.set_ylabel(ylabel)
+
+
+def flow_curve_png(curve: dict) -> bytes:
+    """The sweep's main quantity against the rate with error bars (Fig. 11),
+    one series per value of the other sweep axes."""
+    fig, axes = _figure(1, 1, size=3.6)
+    _curve_panel(axes[0], curve, "o", curve.get("quantity", "eta_s"), "input")
     return _png(fig)
 
 
@@ -330,24 +346,10 @@ def chains_png(
 
 
 def curves_png(curves: Sequence[dict]) -> bytes:
-    """One panel per curve ``{x, value, error, x_name, quantity, reference}``
-    against the rate, with error bars (flow curves, chain statistics)."""
+    """One panel per sweep curve (``x_name``, ``quantity``, ``reference`` and
+    points or ``series``) against the rate, with error bars (flow curves,
+    chain statistics)."""
     fig, axes = _figure(max(len(curves), 1))
     for ax, cv in zip(axes, curves, strict=False):
-        x = np.asarray(cv["x"], dtype=float)
-        ax.errorbar(
-            x,
-            np.asarray(cv["value"], dtype=float),
-            yerr=np.asarray(cv["error"], dtype=float),
-            fmt="o-",
-            ms=4,
-            capsize=3,
-        )
-        if cv.get("reference") is not None:
-            ax.axhline(cv["reference"], color="0.5", ls="--", lw=1, label="reference")
-            _legend(ax)
-        if np.all(x > 0) and x.size > 1:
-            ax.set_xscale("log")
-        ax.set_xlabel(cv.get("x_name", "rate"))
-        ax.set_ylabel(cv.get("quantity", ""))
+        _curve_panel(ax, cv, "o-", cv.get("quantity", ""), "reference")
     return _png(fig)

@@ -309,20 +309,8 @@ def _sweep_section(sweep: dict[str, Any]) -> str:
         rows.append(r)
     parts.append(_table(rows, ["member", *axes, qty]))
     curve = sweep.get("flow_curve")
-    if curve and len(curve.get("x", [])) > 0:
-        parts.append(
-            _img(
-                plots.flow_curve_png(
-                    np.asarray(curve["x"], dtype=float),
-                    np.asarray(curve["value"], dtype=float),
-                    np.asarray(curve["error"], dtype=float),
-                    curve.get("x_name", "rate"),
-                    curve.get("quantity", qty),
-                    curve.get("reference"),
-                ),
-                "flow curve",
-            )
-        )
+    if curve and (curve.get("x") or curve.get("series")):
+        parts.append(_img(plots.flow_curve_png(curve), "flow curve"))
     curves = sweep.get("curves") or {}
     rheo = [c for q, c in curves.items() if q != qty and not q.startswith("chain_")]
     if rheo:
