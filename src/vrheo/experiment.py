@@ -32,7 +32,13 @@ from .geometry.box import Box
 from .geometry.lattice import lattice_positions, maxwell_boltzmann
 from .integrate.timestep import time_step_limits
 from .io.config import ExperimentConfig, chain_counts, resolve_dt
-from .measure.stress import PART_NAMES, PART_RANDOM, BinGrid, ik_stress_sums
+from .measure.stress import (
+    PART_BONDED,
+    PART_NAMES,
+    PART_RANDOM,
+    BinGrid,
+    ik_stress_sums,
+)
 from .measure.thermo import kinetic_temperature
 from .physics.fluid import SDPDFluid
 from .simulation.simulation import Simulation
@@ -226,13 +232,19 @@ class Recorder:
         if self.tracer:
             self.columns += ["tracer_D", "tracer_angle", "tracer_a", "tracer_b"]
         if self.chains is not None:
-            self.columns += self.chain_columns(dim)
+            self.columns += self.chain_columns(dim) + self.bond_columns(dim)
 
     @staticmethod
     def chain_columns(dim: int) -> list[str]:
         """Chain-statistics columns (NaN in a sample without a chain inside)."""
         rr = [f"chain_RR_{'xyz'[a]}{'xyz'[b]}" for a, b in _COMPONENTS[dim] if a <= b]
         return ["chain_R2", "chain_Rg2", "chain_theta", *rr]
+
+    @staticmethod
+    def bond_columns(dim: int) -> list[str]:
+        """IK stress of the bond forces alone (``PART_BONDED``) over the
+        measured region: the chains' own contribution to sigma."""
+        return ["bond_" + _cname(a, b) for a, b in _COMPONENTS[dim] if a <= b]
 
     @staticmethod
     def column_names(dim: int) -> list[str]:
@@ -273,6 +285,7 @@ class Recorder:
             row += self._tracer_shape(st)
         if self.chains is not None:
             row += self._chain_sample(sim)
+            row += [parts[PART_BONDED, a, b] for a, b in _COMPONENTS[D] if a <= b]
         self.rows.append(row)
         if st.step <= self.start:
             return
@@ -368,13 +381,15 @@ class Recorder:
         keep = s["step"] > self.start
         return {k: v[keep] for k, v in s.items()}
 
-    def stress_series(self) -> np.ndarray:
-        """(n, 3, 3) region stress of the production samples."""
+    def stress_series(self, part: str = "") -> np.ndarray:
+        """(n, 3, 3) region stress of the production samples; ``part="bond_"``:
+        the bond-force part alone (runs with chains)."""
         prod = self.production()
         n = prod["step"].size
         out = np.zeros((n, 3, 3))
         for a, b in _COMPONENTS[self.dim]:
-            out[:, a, b] = prod[_cname(a, b)]
+            c = _cname(min(a, b), max(a, b)) if part else _cname(a, b)
+            out[:, a, b] = prod[part + c]
         return out
 
     def map_centres(self) -> np.ndarray:
@@ -1110,6 +1125,7 @@ class Experiment:
             }
         if self.chains is not None:
             self._chain_results(prod, put_series)
+            self._polymer_stress_results(preset, eta, put, su, vu)
         if self.domain is not None or self.streaming is not None:
             out.update(self._flow_metrics())
         if include_performance and self.steps_timed:
@@ -1121,6 +1137,70 @@ class Experiment:
                 "wall_time_s": self.wall_time,
             }
         return out
+
+    def _polymer_stress_results(self, preset: str, eta: float, put, su, vu) -> None:
+        """The chains' part of the rheology (paper Fig. 11b): the same
+        quantities from the bond (FENE) stress alone, and the measured
+        viscosity less the input SDPD viscosity (the solvent's)."""
+        import dataclasses
+
+        from .measure import rheology as rh
+
+        Sb = self.recorder.stress_series("bond_")
+        S = self.recorder.stress_series()
+        flow = self.cfg.flow
+
+        def less(x, v: float):
+            return dataclasses.replace(x, mean=x.mean - v)
+
+        if preset == "simple_shear":
+            gd = flow.gamma_dot
+            put(
+                "eta_bonded",
+                rh.shear_viscosity(Sb, gd),
+                vu,
+                "bond (FENE) part of the shear viscosity sigma^bond_xy / gamma_dot",
+            )
+            put(
+                "eta_minus_eta_input",
+                less(rh.shear_viscosity(S, gd), eta),
+                vu,
+                "polymer contribution eta_s - eta (input eta as the solvent's)",
+            )
+            put(
+                "N1_bonded",
+                rh.normal_stress_differences(Sb)[0],
+                su,
+                "bond part of N1, sigma^bond_xx - sigma^bond_yy",
+            )
+        elif preset == "planar_extension":
+            e = flow.epsilon_dot
+            put(
+                "eta_E_bonded",
+                rh.planar_extensional_viscosity(Sb, e),
+                vu,
+                "bond part of eta_E, (sigma^bond_xx - sigma^bond_yy)/eps_dot",
+            )
+            put(
+                "eta_E_minus_4eta_input",
+                less(rh.planar_extensional_viscosity(S, e), 4.0 * eta),
+                vu,
+                "polymer contribution eta_E - 4 eta (Newtonian solvent 4 eta)",
+            )
+        elif preset == "uniaxial_extension":
+            e = flow.epsilon_dot
+            put(
+                "eta_U_bonded",
+                rh.uniaxial_extensional_viscosity(Sb, e),
+                vu,
+                "bond part of eta_U",
+            )
+            put(
+                "eta_U_minus_3eta_input",
+                less(rh.uniaxial_extensional_viscosity(S, e), 3.0 * eta),
+                vu,
+                "polymer contribution eta_U - 3 eta (Newtonian solvent 3 eta)",
+            )
 
     def _chain_results(self, prod: dict[str, np.ndarray], put_series) -> None:
         """Chain statistics of the production samples with standard errors
@@ -1609,6 +1689,13 @@ CURVE_QUANTITIES = (
     "Psi1",
     "eta_E",
     "eta_U",
+    "eta_bonded",
+    "eta_minus_eta_input",
+    "N1_bonded",
+    "eta_E_bonded",
+    "eta_E_minus_4eta_input",
+    "eta_U_bonded",
+    "eta_U_minus_3eta_input",
     "chain_theta_deg",
     "chain_R2",
     "chain_R2_over_R2_0",

@@ -120,6 +120,13 @@ def test_chained_run_end_to_end(tmp_path):
     R = res["results"]
     for name in ("chain_R2", "chain_Rg2", "chain_theta", "chain_RR_xy", "Psi1"):
         assert np.isfinite(R[name]["value"]) and R[name]["error"] >= 0, name
+    # the polymer contribution: bond part, and eta_s less the input eta (3)
+    for name in ("eta_bonded", "N1_bonded", "eta_minus_eta_input"):
+        assert np.isfinite(R[name]["value"]) and R[name]["error"] >= 0, name
+    eta_in = 3.0
+    assert R["eta_minus_eta_input"]["value"] == pytest.approx(
+        R["eta_s"]["value"] - eta_in
+    )
     # chains of 4 beads, bonds ~dx: 0 < Rg^2 < R^2 < (3 lambda_max)^2
     assert 0 < R["chain_Rg2"]["value"] < R["chain_R2"]["value"] < 9 * 1.2**2
     assert 0 <= R["chain_theta"]["value"] <= np.pi / 2
@@ -166,6 +173,11 @@ def test_bond_stress_enters_the_measured_stress():
     assert np.any(parts[PART_BONDED] != 0)
     ref = parts.sum(axis=0) - parts[PART_RANDOM]
     np.testing.assert_allclose(sig[:2, :2], ref[:2, :2], rtol=1e-9, atol=1e-9)
+    # the bond part alone is recorded too (the chains' own stress)
+    sig_b = exp.recorder.stress_series("bond_")[-1]
+    np.testing.assert_allclose(
+        sig_b[:2, :2], parts[PART_BONDED, :2, :2], rtol=1e-9, atol=1e-12
+    )
 
 
 def test_sweep_curves_of_chain_statistics_and_report(tmp_path):
