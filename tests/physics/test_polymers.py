@@ -243,17 +243,42 @@ def test_melt_shear_rheology_and_chain_statistics():
     assert _lower(m4["R2"], m4f["R2"])
 
 
+@pytest.mark.validation
+@pytest.mark.slow
+def test_dimer_melt_with_lambda_max_3h_shear_thins():
+    """N = 2 melt with the paper's second FENE set, lambda_max = 3 h (Fig. 11;
+    k = 25 kT/lambda_max^2), 8 x 8 box, 10000 + 40000 steps per rate (~8 min
+    at 1 thread; docs/validation.md).
+
+    Its end-to-end relaxation time (~0.67, 3.6x that of lambda_max = 1.5 h)
+    puts gamma_dot = 3 and 10 at Wi ~ 2 and ~7: eta falls between them (shear
+    thinning), stays above the solvent's (3.1), and N1 and <R^2> rise while
+    <theta> falls.
+    """
+    kw = {"edge": 8.0, "n_equil": 10000, "period": 5, "lambda_max": 2.4}
+    m3 = shear_measurement(2, 3.0, 40000, **kw)
+    m10 = shear_measurement(2, 10.0, 40000, **kw)
+    print(f"\neta: {m3['eta'][:2]} at 3, {m10['eta'][:2]} at 10")
+    assert _lower(m10["eta"], m3["eta"], 4.0)  # shear thinning
+    assert _lower([3.1, 0.0], m10["eta"])
+    assert _lower(m3["N1"], m10["N1"])
+    assert _lower(m3["R2"], m10["R2"])
+    assert _lower(m10["theta_deg"], m3["theta_deg"])
+
+
 def melt_relaxation_time(
     N: int,
     seed: int = 1,
     n_samples: int = 2000,
     edge: float = 4.0,
     lambda_max: float | None = None,
+    every: int = 10,
+    n_equil: int = 4000,
 ) -> float:
     """End-to-end relaxation time of a 2D melt at rest (``edge`` box, dt 5e-4).
 
-    4000 equilibration steps, then R of every chain every 10 steps
-    (``end_to_end_autocorrelation`` / ``relaxation_time``).
+    ``n_equil`` equilibration steps, then R of every chain every ``every``
+    steps (``end_to_end_autocorrelation`` to 400 lags / ``relaxation_time``).
     """
     from vrheo.measure.chains import (
         chain_snapshot,
@@ -268,13 +293,13 @@ def melt_relaxation_time(
     )
     sim = vr.Simulation(st, fl, seed=seed, dt=5e-4)
     sim.add(bonds)
-    sim.run(4000)
+    sim.run(n_equil)
     R = []
     for _ in range(n_samples):
-        sim.run(10)
+        sim.run(every)
         R.append(chain_snapshot(sim, bonds.chain_tags)[0])
     C = end_to_end_autocorrelation(np.array(R), 400)
-    return relaxation_time(C, 10 * sim.dt)
+    return relaxation_time(C, every * sim.dt)
 
 
 @pytest.mark.validation
