@@ -345,7 +345,7 @@ def extension_measurement(
     from vrheo.flow.imposition import VelocityImposition
     from vrheo.geometry.chains import chain_bonds, place_chains
     from vrheo.measure.rheology import planar_extensional_viscosity
-    from vrheo.measure.stress import StressSampler
+    from vrheo.measure.stress import PART_BONDED, StressSampler
     from vrheo.polymers import FENEBonds, default_fene_parameters
 
     H = 0.8
@@ -391,6 +391,9 @@ def extension_measurement(
     out: dict = {"N": N, "eps": eps_dot, "n": st.n, "steps": n_steps, "seed": seed}
     e = planar_extensional_viscosity(ss.total_series(include_random=False), eps_dot)
     out["eta_E"] = [e.mean, e.sem, e.g]
+    if bonds is not None:  # the bond (FENE) part alone
+        eb = planar_extensional_viscosity(ss.series[:, PART_BONDED], eps_dot)
+        out["eta_E_bonded"] = [eb.mean, eb.sem, eb.g]
     if cs is not None:
         r = cs.mean_R2()
         out["R2"] = [r.mean, r.sem, r.g]
@@ -398,6 +401,29 @@ def extension_measurement(
         out["theta_deg"] = [math.degrees(th.mean), math.degrees(th.sem), th.g]
     out["wall_s"] = time.time() - t0
     return out
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_melt_planar_extension_flow_curve():
+    """Melts in planar extension through the flow boundary conditions
+    (``extension_measurement``, 3844 particles, 2000 + 10000 steps per
+    point, ~4 min at 1 thread; docs/validation.md).
+
+    eta_E of the melts lies above the Newtonian solvent's 4 eta_s (4 x 3.1)
+    and rises with N; the bond part carries the difference; the N = 4 chains
+    in the core stretch and align with the stretching direction as the rate
+    rises.
+    """
+    m2 = extension_measurement(2, 2.0, 10000)
+    m4 = extension_measurement(4, 2.0, 10000)
+    m4s = extension_measurement(4, 0.5, 10000)
+    print(f"\neta_E: N = 2 {m2['eta_E'][:2]}, N = 4 {m4['eta_E'][:2]} (eps 2)")
+    assert _lower([4 * 3.1, 0.0], m2["eta_E"], 4.0)
+    assert _lower(m2["eta_E"], m4["eta_E"], 4.0)
+    assert _lower(m2["eta_E_bonded"], m4["eta_E_bonded"], 4.0)
+    assert _lower(m4s["R2"], m4["R2"])
+    assert _lower(m4["theta_deg"], m4s["theta_deg"])
 
 
 if __name__ == "__main__":  # measurement driver for docs/validation.md
