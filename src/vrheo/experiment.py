@@ -1153,6 +1153,11 @@ class Experiment:
         def less(x, v: float):
             return dataclasses.replace(x, mean=x.mean - v)
 
+        extension = {
+            "planar_extension": ("eta_E", rh.planar_extensional_viscosity, 4),
+            "uniaxial_extension": ("eta_U", rh.uniaxial_extensional_viscosity, 3),
+        }
+
         if preset == "simple_shear":
             gd = flow.gamma_dot
             put(
@@ -1173,33 +1178,20 @@ class Experiment:
                 su,
                 "bond part of N1, sigma^bond_xx - sigma^bond_yy",
             )
-        elif preset == "planar_extension":
+        elif preset in extension:
+            name, viscosity, trouton = extension[preset]
             e = flow.epsilon_dot
             put(
-                "eta_E_bonded",
-                rh.planar_extensional_viscosity(Sb, e),
+                f"{name}_bonded",
+                viscosity(Sb, e),
                 vu,
-                "bond part of eta_E, (sigma^bond_xx - sigma^bond_yy)/eps_dot",
+                f"bond (FENE) part of {name}",
             )
             put(
-                "eta_E_minus_4eta_input",
-                less(rh.planar_extensional_viscosity(S, e), 4.0 * eta),
+                f"{name}_minus_{trouton}eta_input",
+                less(viscosity(S, e), trouton * eta),
                 vu,
-                "polymer contribution eta_E - 4 eta (Newtonian solvent 4 eta)",
-            )
-        elif preset == "uniaxial_extension":
-            e = flow.epsilon_dot
-            put(
-                "eta_U_bonded",
-                rh.uniaxial_extensional_viscosity(Sb, e),
-                vu,
-                "bond part of eta_U",
-            )
-            put(
-                "eta_U_minus_3eta_input",
-                less(rh.uniaxial_extensional_viscosity(S, e), 3.0 * eta),
-                vu,
-                "polymer contribution eta_U - 3 eta (Newtonian solvent 3 eta)",
+                f"polymer contribution {name} - {trouton} eta (Newtonian solvent)",
             )
 
     def _chain_results(self, prod: dict[str, np.ndarray], put_series) -> None:

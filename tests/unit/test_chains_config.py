@@ -279,3 +279,29 @@ def test_sweep_curves_keep_other_axes_apart(tmp_path):
     (tmp_path / "sweep_results.json").write_text(json.dumps(summary))
     html = Path(write_report(tmp_path)).read_text()
     assert "flow curve" in re.findall(r'alt="([^"]+)"', html)
+
+
+def test_polymer_contribution_in_planar_extension():
+    """Boundary-driven planar extension of a dimer melt: eta_E less the
+    Newtonian 4 eta, and the bond part from the recorded bond stress."""
+    from vrheo.experiment import Experiment
+    from vrheo.measure.rheology import planar_extensional_viscosity
+
+    cfg = validate_experiment(
+        base(
+            {"N": 2},
+            geometry={"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+            flow={"preset": "planar_extension", "epsilon_dot": 1.0},
+            run={"steps": 30, "seed": 1},
+            measurement={"sample_every": 5, "equilibration": 0, "bins": 2},
+        )
+    )
+    exp = Experiment(cfg)
+    exp.run_to(30)
+    R = exp.results()
+    assert R["eta_E_minus_4eta_input"]["value"] == pytest.approx(
+        R["eta_E"]["value"] - 4 * 3.0
+    )
+    bond = planar_extensional_viscosity(exp.recorder.stress_series("bond_"), 1.0)
+    assert R["eta_E_bonded"]["value"] == pytest.approx(bond.mean)
+    assert bond.mean != 0.0
