@@ -26,7 +26,7 @@ import pytest
 
 import vrheo as vr
 from vrheo.measure.chains import ChainSampler
-from vrheo.measure.statistics import mean_with_error
+from vrheo.measure.statistics import MeanWithError, mean_with_error
 from vrheo.physics.bonds import BONDS_OK, add_fene_forces
 
 
@@ -328,21 +328,25 @@ def extension_measurement(
     n_equil: int = 2000,
     period: int = 20,
     dt: float = 5e-4,
+    n_u: int = 10,
 ) -> dict:
     """2D melt of FENE N-mers in planar extension by the flow-BC scheme.
 
     ``FlowDomain(l = 4h, l_bc = 2h, l_0 = 3.75h)`` (12.4 x 12.4, 3844
     particles), stagnation point at the core centre, velocity imposition in
-    Omega_bc every 10 steps, chains placed on the whole lattice (``N = 1``:
+    Omega_bc every ``n_u`` steps, chains placed on the whole lattice (``N = 1``:
     solvent). Samples the IK stress of the core (bond part included) and the
     statistics of the chains whose centre is in the core, orientation to the
-    stretching direction x. ``eta_E = (sigma_xx - sigma_yy)/eps_dot``.
+    stretching direction x. ``eta_E = (sigma_xx - sigma_yy)/eps_dot``;
+    ``eta_E_core_rate`` divides by the core's measured rate instead,
+    ``(L_xx - L_yy)/2`` of the fitted core gradient ``L_core``.
     """
     import time
 
     from vrheo.flow.domain import FlowDomain
     from vrheo.flow.fields import planar_extension
     from vrheo.flow.imposition import VelocityImposition
+    from vrheo.flow.metrics import FlowFieldSampler
     from vrheo.geometry.chains import chain_bonds, place_chains
     from vrheo.measure.rheology import planar_extensional_viscosity
     from vrheo.measure.stress import PART_BONDED, StressSampler
@@ -363,7 +367,7 @@ def extension_measurement(
     corners = np.array([dom.bc_lo, dom.bc_hi])
     v_flow = float(np.abs(field(corners)).max())
     sim = vr.Simulation(st, fl, dt=dt, seed=seed, v_flow=v_flow)
-    sim.add(VelocityImposition(field, dom, period=10))
+    sim.add(VelocityImposition(field, dom, period=n_u))
     if bonds is not None:
         sim.add(bonds)
     t0 = time.time()
@@ -387,10 +391,23 @@ def extension_measurement(
             start=n_equil,
         )
         sim.add(cs)
+    ffs = FlowFieldSampler(dom, field, period=period, start_step=n_equil)
+    sim.add(ffs)
     sim.run(n_equil + n_steps)
     out: dict = {"N": N, "eps": eps_dot, "n": st.n, "steps": n_steps, "seed": seed}
-    e = planar_extensional_viscosity(ss.total_series(include_random=False), eps_dot)
+    out["n_u"] = n_u
+    S = ss.total_series(include_random=False)
+    e = planar_extensional_viscosity(S, eps_dot)
     out["eta_E"] = [e.mean, e.sem, e.g]
+    fit = ffs.fit_gradient()
+    out["L_core"] = fit["L"].tolist()
+    out["L_core_err"] = fit["stderr"].tolist()
+    rate = MeanWithError(
+        0.5 * (fit["L"][0, 0] - fit["L"][1, 1]),
+        0.5 * math.hypot(fit["stderr"][0, 0], fit["stderr"][1, 1]),
+    )
+    ec = planar_extensional_viscosity(S, rate)
+    out["eta_E_core_rate"] = [ec.mean, ec.sem, ec.g]
     if bonds is not None:  # the bond (FENE) part alone
         eb = planar_extensional_viscosity(ss.series[:, PART_BONDED], eps_dot)
         out["eta_E_bonded"] = [eb.mean, eb.sem, eb.g]
