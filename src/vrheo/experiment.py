@@ -887,7 +887,11 @@ class Experiment:
     def _measured_region(self) -> tuple[np.ndarray, np.ndarray]:
         if self.domain is not None:
             lo, hi = self.domain.core_lo.copy(), self.domain.core_hi.copy()
-            if self.cfg.geometry.dim == 2:
+            D = self.cfg.geometry.dim
+            margin = self.cfg.measurement.core_margin
+            lo[:D] += margin
+            hi[:D] -= margin
+            if D == 2:
                 lo[2], hi[2] = 0.0, 1.0
             return lo, hi
         lo = np.zeros(3)

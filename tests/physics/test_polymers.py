@@ -329,11 +329,15 @@ def extension_measurement(
     period: int = 20,
     dt: float = 5e-4,
     n_u: int = 10,
+    core_h: float = 4.0,
+    measure_h: float | None = None,
 ) -> dict:
     """2D melt of FENE N-mers in planar extension by the flow-BC scheme.
 
-    ``FlowDomain(l = 4h, l_bc = 2h, l_0 = 3.75h)`` (12.4 x 12.4, 3844
-    particles), stagnation point at the core centre, velocity imposition in
+    ``FlowDomain(l = core_h h, l_bc = 2h, l_0 = 3.75h)`` (default 4 h: 12.4 x
+    12.4, 3844 particles), stagnation point at the core centre, stress and
+    chains measured in the central square of side ``measure_h`` h (default
+    the whole core), velocity imposition in
     Omega_bc every ``n_u`` steps, chains placed on the whole lattice (``N = 1``:
     solvent). Samples the IK stress of the core (bond part included) and the
     statistics of the chains whose centre is in the core, orientation to the
@@ -353,7 +357,7 @@ def extension_measurement(
     from vrheo.polymers import FENEBonds, default_fene_parameters
 
     H = 0.8
-    dom = FlowDomain(4 * H, 2 * H, 3.75 * H, 0.2, 2)
+    dom = FlowDomain(core_h * H, 2 * H, 3.75 * H, 0.2, 2)
     field = planar_extension(eps_dot, dim=2, x_c=dom.stagnation_point("core"))
     fl = vr.SDPDFluid(2, H, rho0=1.0, c=80.0, eta=3.0, kT=1.0)
     st = dom.build(fl, seed=seed, field=field, flow_init="inner")
@@ -372,6 +376,11 @@ def extension_measurement(
         sim.add(bonds)
     t0 = time.time()
     core = (dom.core_lo, dom.core_hi)
+    if measure_h is not None:
+        lo, hi = dom.core_lo.copy(), dom.core_hi.copy()
+        mid = 0.5 * (lo[:2] + hi[:2])
+        lo[:2], hi[:2] = mid - 0.5 * measure_h * H, mid + 0.5 * measure_h * H
+        core = (lo, hi)
     ss = StressSampler(
         region=core,
         period=period,
@@ -395,7 +404,7 @@ def extension_measurement(
     sim.add(ffs)
     sim.run(n_equil + n_steps)
     out: dict = {"N": N, "eps": eps_dot, "n": st.n, "steps": n_steps, "seed": seed}
-    out["n_u"] = n_u
+    out.update(n_u=n_u, core_h=core_h, measure_h=measure_h)
     S = ss.total_series(include_random=False)
     e = planar_extensional_viscosity(S, eps_dot)
     out["eta_E"] = [e.mean, e.sem, e.g]

@@ -305,3 +305,46 @@ def test_polymer_contribution_in_planar_extension():
     bond = planar_extensional_viscosity(exp.recorder.stress_series("bond_"), 1.0)
     assert R["eta_E_bonded"]["value"] == pytest.approx(bond.mean)
     assert bond.mean != 0.0
+
+
+def _extension(chains, margin, l_core=3.2):
+    d = base(
+        chains,
+        geometry={"dim": 2, "l": l_core, "l_bc": 1.6, "l_0": 3.0, "dx": 0.2},
+        flow={"preset": "planar_extension", "epsilon_dot": 1.0},
+        run={"steps": 10, "seed": 1},
+        measurement={"sample_every": 5, "core_margin": margin, "bins": 2},
+    )
+    if chains is None:
+        del d["fluid"]
+    return d
+
+
+def test_core_margin_shrinks_the_measured_region_and_is_checked():
+    from vrheo.experiment import Experiment
+    from vrheo.io.config import physics_warnings
+
+    cfg = validate_experiment(_extension({"N": 2}, 1.6, l_core=4.8))
+    exp = Experiment(cfg)
+    core_lo, core_hi = exp.domain.core_lo, exp.domain.core_hi
+    np.testing.assert_allclose(exp.recorder.lo[:2], core_lo[:2] + 1.6)
+    np.testing.assert_allclose(exp.recorder.hi[:2], core_hi[:2] - 1.6)
+    # the chains sampled are those whose centre lies in the shrunk region
+    np.testing.assert_allclose(exp.chains.region[0][:2], core_lo[:2] + 1.6)
+    # chains in a boundary flow with less than 2h of margin: a warning
+    assert not any("core_margin" in w for w in physics_warnings(cfg))
+    low = validate_experiment(_extension({"N": 2}, 0.0))
+    assert any("core_margin" in w for w in physics_warnings(low))
+    assert not any(
+        "core_margin" in w for w in physics_warnings(validate_experiment(
+            _extension(None, 0.0)))
+    )  # fmt: skip
+    for d, allowed in (
+        (_extension({"N": 2}, 1.6), "half the core edge, 1.6"),
+        (base({"N": 2}, measurement={"core_margin": 0.4}), "boundary-condition"),
+        (_extension({"N": 2}, -0.1), "greater than or equal to 0"),
+    ):
+        with pytest.raises(ConfigProblems) as exc:
+            validate_experiment(d)
+        msg = str(exc.value)
+        assert "measurement.core_margin" in msg and allowed in msg, msg

@@ -353,6 +353,14 @@ class MeasurementConfig(BaseModel):
     )
     sample_every: int = Field(10, ge=1, description="sampling period [steps]")
     bins: int = Field(20, ge=1, description="number of slabs of the profiles (along y)")
+    core_margin: float = Field(
+        0.0,
+        ge=0,
+        description="distance kept from the shell [length]: boundary-condition "
+        "flows measure the stress, profiles and chain statistics in the core "
+        "shrunk by core_margin on every side (chains: a few chain sizes, since "
+        "conformations near the shell follow the imposed velocities affinely)",
+    )
     random_stress: bool = Field(
         False,
         description="include the random-force virial in the reported stress "
@@ -436,6 +444,18 @@ class ExperimentConfig(BaseModel):
         """Kernel support [length]."""
         f = self.fluid
         return float(f.h) if f.h is not None else f.h_over_dx * self.geometry.dx
+
+    @property
+    def boundary_flow(self) -> bool:
+        """The flow is imposed through the boundary-condition shell (a core
+        exists): a preset, field file or nodal velocities, not Lees-Edwards."""
+        f = self.flow
+        imposed = (
+            f.preset != "none"
+            or f.field_file is not None
+            or f.nodal_velocities is not None
+        )
+        return imposed and f.method != "lees_edwards"
 
     @property
     def core_lengths(self) -> np.ndarray:
@@ -874,6 +894,24 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
                 "a radius below half the box edge",
             )
         )
+    if ms.core_margin > 0:
+        if not cfg.boundary_flow:
+            out.append(
+                Problem(
+                    "measurement.core_margin",
+                    ms.core_margin,
+                    "0 without a boundary-condition flow (it shrinks the core)",
+                )
+            )
+        elif 2 * ms.core_margin >= float(np.min(cfg.core_lengths)):
+            out.append(
+                Problem(
+                    "measurement.core_margin",
+                    ms.core_margin,
+                    f"a margin < half the core edge, "
+                    f"{0.5 * float(np.min(cfg.core_lengths)):g}",
+                )
+            )
     if cfg.measurement.profile_axis == "z" and D == 2:
         out.append(Problem("measurement.profile_axis", "z", "x or y in 2D"))
     if cfg.units is not None:
@@ -1089,6 +1127,18 @@ def physics_warnings(cfg: ExperimentConfig) -> list[str]:
             "fluid.c or lower the rates"
         )
     imposes = flow.preset != "none" and flow.method == "boundary"
+    if (
+        fl.chains is not None
+        and cfg.boundary_flow
+        and cfg.measurement.core_margin < 2 * h
+    ):
+        out.append(
+            f"measurement.core_margin = {cfg.measurement.core_margin:g} < 2h = "
+            f"{2 * h:g} with chains in a boundary-condition flow: chains near the "
+            "shell are deformed affinely by the imposed velocities and bias the "
+            "core's stress (N = 4 melt, planar extension: eta_E +8 % in a 4h "
+            "core, docs/validation.md); use a larger core and core_margin >= 2h"
+        )
     if imposes and g.l_bc < 2 * h:
         out.append(
             f"geometry.l_bc = {g.l_bc:g} < 2h = {2 * h:g}: a particle in the core "
