@@ -1136,8 +1136,9 @@ def physics_warnings(cfg: ExperimentConfig) -> list[str]:
             f"measurement.core_margin = {cfg.measurement.core_margin:g} < 2h = "
             f"{2 * h:g} with chains in a boundary-condition flow: chains near the "
             "shell are deformed affinely by the imposed velocities and bias the "
-            "core's stress (N = 4 melt, planar extension: eta_E +8 % in a 4h "
-            "core, docs/validation.md); use a larger core and core_margin >= 2h"
+            "core's stress (N = 4 melt, planar extension: eta_E 8-31 % high in "
+            "a 4h core, docs/validation.md); use a larger core and "
+            "core_margin >= 2h"
         )
     if imposes and g.l_bc < 2 * h:
         out.append(
