@@ -433,17 +433,19 @@ def extension_measurement(
 @pytest.mark.slow
 def test_melt_planar_extension_flow_curve():
     """Melts in planar extension through the flow boundary conditions
-    (``extension_measurement``, 3844 particles, 2000 + 10000 steps per
-    point, ~4 min at 1 thread; docs/validation.md).
+    (``extension_measurement``: 8h core measured in its central 4h, away from
+    the chains that the shell deforms affinely; 6084 particles, 2000 + 10000
+    steps per point, ~7 min at 1 thread; docs/validation.md).
 
     eta_E of the melts lies above the Newtonian solvent's 4 eta_s (4 x 3.1)
     and rises with N; the bond part carries the difference; the N = 4 chains
     in the core stretch and align with the stretching direction as the rate
     rises.
     """
-    m2 = extension_measurement(2, 2.0, 10000)
-    m4 = extension_measurement(4, 2.0, 10000)
-    m4s = extension_measurement(4, 0.5, 10000)
+    kw = {"core_h": 8.0, "measure_h": 4.0}  # 2h from the shell (see docstring)
+    m2 = extension_measurement(2, 2.0, 10000, **kw)
+    m4 = extension_measurement(4, 2.0, 10000, **kw)
+    m4s = extension_measurement(4, 0.5, 10000, **kw)
     print(f"\neta_E: N = 2 {m2['eta_E'][:2]}, N = 4 {m4['eta_E'][:2]} (eps 2)")
     assert _lower([4 * 3.1, 0.0], m2["eta_E"], 4.0)
     assert _lower(m2["eta_E"], m4["eta_E"], 4.0)
