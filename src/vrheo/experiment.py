@@ -1615,11 +1615,11 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
     """Replica-averaged main quantity against the first numeric sweep axis.
 
     With one varying axis: ``x``, ``value``, ``error``, ``replicas``. When
-    other axes vary too (a grid of rates x chain lengths, say), members are
-    never averaged across them: the curve holds one ``series`` entry per
-    combination of the other axes (``label``, ``fixed`` = their values, and
-    its own ``x``, ``value``, ``error``, ``replicas``), and no top-level
-    points.
+    another axis takes several values at one x (a grid of rates x chain
+    lengths, say; not a zip partner, which x fixes), members are never
+    averaged across it: the curve holds one ``series`` entry per combination
+    of those axes (``label``, ``fixed`` = their values, and its own ``x``,
+    ``value``, ``error``, ``replicas``), and no top-level points.
     """
     axes = list(spec["axes"])
     if not axes or qty is None:
@@ -1630,9 +1630,18 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
     )
     if x_name is None:
         return None
-    others = [
-        a for a in axes if a != x_name and len(set(map(str, spec["axes"][a]))) > 1
-    ]
+    done = [r for r in table if r.get("status") == "finished"]
+
+    def splits(a: str) -> bool:
+        # a series axis takes several values at one x (grid; not a zip
+        # partner of x, whose value x itself fixes)
+        seen: dict[float, set[str]] = {}
+        for r in done:
+            x = float(r["overrides"][x_name])
+            seen.setdefault(x, set()).add(str(r["overrides"][a]))
+        return any(len(v) > 1 for v in seen.values())
+
+    others = [a for a in axes if a != x_name and splits(a)]
     by_series: dict[tuple, list[tuple[float, float, float]]] = {}
     for row in table:
         v = row.get("results", {}).get(qty)
@@ -1650,7 +1659,6 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
         xs, vals, errs, nrep = _curve_points(by_series.get((), []))
         curve.update(x=xs, value=vals, error=errs, replicas=nrep)
         return curve
-    series = []
 
     def order(key: tuple) -> list[tuple[int, float, str]]:
         # numeric values in numeric order (N = 2 before N = 16)
@@ -1659,6 +1667,7 @@ def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | No
             for v in key
         ]
 
+    series = []
     for key in sorted(by_series, key=order):
         xs, vals, errs, nrep = _curve_points(by_series[key])
         fixed = dict(zip(others, key, strict=True))

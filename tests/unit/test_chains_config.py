@@ -348,3 +348,20 @@ def test_core_margin_shrinks_the_measured_region_and_is_checked():
             validate_experiment(d)
         msg = str(exc.value)
         assert "measurement.core_margin" in msg and allowed in msg, msg
+
+
+def test_zip_partner_axes_do_not_split_the_curve():
+    from vrheo.experiment import _flow_curve
+
+    axes = {"flow.gamma_dot": [1.0, 3.0], "run.steps": [4000, 2000]}
+    table = [
+        {
+            "status": "finished",
+            "overrides": {"flow.gamma_dot": g, "run.steps": n},
+            "results": {"eta_s": {"value": 3.0 + g, "error": 0.1}},
+        }
+        for g, n in zip(axes["flow.gamma_dot"], axes["run.steps"], strict=True)
+    ]
+    c = _flow_curve({"mode": "zip", "replicas": 1, "axes": axes}, table, "eta_s")
+    assert "series" not in c and c["x"] == [1.0, 3.0]
+    assert c["value"] == pytest.approx([4.0, 6.0])
