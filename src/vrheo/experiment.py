@@ -1047,8 +1047,9 @@ class Experiment:
         flow = cfg.flow
         preset = flow.preset if not self.user_field else "none"
         rates = rh.strain_rates(self.L)
+        total = None  # the preset's viscosity, for the chains' part below
         if preset == "simple_shear":
-            es = rh.shear_viscosity(S, flow.gamma_dot)
+            es = total = rh.shear_viscosity(S, flow.gamma_dot)
             put("eta_s", es, vu, "shear viscosity sigma_xy / gamma_dot")
             put(
                 "eta_s_over_eta",
@@ -1067,7 +1068,7 @@ class Experiment:
             if D == 3:
                 put("N2", n2, su, "second normal stress difference sigma_yy - sigma_zz")
         elif preset == "planar_extension":
-            eE = rh.planar_extensional_viscosity(S, flow.epsilon_dot)
+            eE = total = rh.planar_extensional_viscosity(S, flow.epsilon_dot)
             put(
                 "eta_E",
                 eE,
@@ -1084,7 +1085,7 @@ class Experiment:
             eP = rh.planar_extensional_viscosity(S, rates["lambda_E"], "principal")
             put("eta_E_principal", eP, vu, "(sigma_1 - sigma_2)/lambda_E")
         elif preset == "uniaxial_extension":
-            eU = rh.uniaxial_extensional_viscosity(S, flow.epsilon_dot)
+            eU = total = rh.uniaxial_extensional_viscosity(S, flow.epsilon_dot)
             put(
                 "eta_U",
                 eU,
@@ -1129,7 +1130,7 @@ class Experiment:
             }
         if self.chains is not None:
             self._chain_results(prod, put_series)
-            self._polymer_stress_results(preset, eta, put, su, vu)
+            self._polymer_stress_results(preset, total, eta, put, su, vu)
         if self.domain is not None or self.streaming is not None:
             out.update(self._flow_metrics())
         if include_performance and self.steps_timed:
@@ -1142,16 +1143,18 @@ class Experiment:
             }
         return out
 
-    def _polymer_stress_results(self, preset: str, eta: float, put, su, vu) -> None:
+    def _polymer_stress_results(
+        self, preset: str, total, eta: float, put, su, vu
+    ) -> None:
         """The chains' part of the rheology (paper Fig. 11b): the same
         quantities from the bond (FENE) stress alone, and the measured
-        viscosity less the input SDPD viscosity (the solvent's)."""
+        viscosity ``total`` (the preset's, already analysed) less the input
+        SDPD viscosity (the solvent's)."""
         import dataclasses
 
         from .measure import rheology as rh
 
         Sb = self.recorder.stress_series("bond_")
-        S = self.recorder.stress_series()
         flow = self.cfg.flow
 
         def less(x, v: float):
@@ -1172,7 +1175,7 @@ class Experiment:
             )
             put(
                 "eta_minus_eta_input",
-                less(rh.shear_viscosity(S, gd), eta),
+                less(total, eta),
                 vu,
                 "polymer contribution eta_s - eta (input eta as the solvent's)",
             )
@@ -1193,7 +1196,7 @@ class Experiment:
             )
             put(
                 f"{name}_minus_{trouton}eta_input",
-                less(viscosity(S, e), trouton * eta),
+                less(total, trouton * eta),
                 vu,
                 f"polymer contribution {name} - {trouton} eta (Newtonian solvent)",
             )
