@@ -1,0 +1,104 @@
+"""Fingerprints of short example runs: the guard of behaviour-neutral changes.
+
+A fingerprint is the SHA-256 of a run folder's final state (every array of
+``final_state.npz``), of ``results.json`` without its ``performance`` block
+(wall-clock figures) and of ``time_series.csv``. Two builds of vrheo that
+give the same fingerprints for every example produce bitwise-identical runs.
+
+Record new golden values (only when a change of behaviour is intended, and
+say so in the commit) with::
+
+    python -m tests.golden.fingerprint --record
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+GOLDEN = Path(__file__).with_name("examples.json")
+
+
+def example_files() -> list[Path]:
+    """The single-run examples (sweep files are covered by their members)."""
+    files = sorted(EXAMPLES.glob("*.toml"))
+    return [f for f in files if "sweep" not in tomllib.loads(f.read_text())]
+
+
+def steps_for(path: Path) -> int:
+    """A few dozen steps; the 64 000-particle 3D example runs 4."""
+    return 4 if "3d" in path.stem else 30
+
+
+def environment() -> dict[str, str]:
+    """Versions the floating-point results depend on."""
+    import numba
+    import scipy
+
+    return {
+        "python": ".".join(map(str, sys.version_info[:2])),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "scipy": scipy.__version__,
+    }
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def folder_fingerprint(run_dir: Path) -> dict[str, str]:
+    """Hashes of the final state, results (less performance) and time series."""
+    h = hashlib.sha256()
+    with np.load(run_dir / "final_state.npz") as z:
+        for key in sorted(z.files):
+            a = np.ascontiguousarray(z[key])
+            h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
+            h.update(a.tobytes())
+    res = json.loads((run_dir / "results.json").read_text())
+    res.pop("performance", None)
+    res.get("results", {}).pop("performance", None)
+    out = {
+        "state": h.hexdigest(),
+        "results": _sha(json.dumps(res, sort_keys=True).encode()),
+    }
+    series = run_dir / "time_series.csv"
+    if series.exists():
+        out["time_series"] = _sha(series.read_bytes())
+    return out
+
+
+def run_example(path: Path, out: Path) -> dict[str, str]:
+    """Run ``path`` for :func:`steps_for` steps into ``out``; its fingerprint."""
+    from vrheo.cli.main import main
+
+    code = main(["run", str(path), "--steps", str(steps_for(path)), "--out", str(out)])
+    if code != 0:
+        raise RuntimeError(f"{path.name}: vrheo run exited {code}")
+    return folder_fingerprint(out)
+
+
+def record() -> None:
+    """Run every example and write the golden fingerprints."""
+    table = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for f in example_files():
+            table[f.stem] = run_example(f, Path(tmp) / f.stem)
+            print(f.stem, table[f.stem]["state"][:12], flush=True)
+    doc = {"environment": environment(), "steps": "30 (3D: 4)", "examples": table}
+    GOLDEN.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+
+
+if __name__ == "__main__":
+    if "--record" in sys.argv:
+        record()
+    else:
+        print(__doc__)
