@@ -1,6 +1,6 @@
-"""Equilibrium validation of the SDPD fluid (paper parameters), physics.md 10.
+"""Equilibrium validation of the paper's SDPD fluid (docs/theory.md section 10).
 
-Targets (issue 2): m<|v|^2>/D = kT within 2 % in 2D and 3D, with both noise
+Targets: m<|v|^2>/D = kT within 2 % in 2D and 3D, with both noise
 distributions; density uniform to the expected (compressibility) fluctuation.
 """
 

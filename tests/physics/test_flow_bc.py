@@ -1,4 +1,4 @@
-"""Validation of the arbitrary-flow boundary condition (issue 3, physics.md 8).
+"""Validation of the arbitrary-flow boundary condition (docs/theory.md section 8).
 
 Paper parameters: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1,
 l = 8h, l_bc = 2h, l_0 = 3.75h (2D box 15.6 x 15.6, 6084 particles), automatic
@@ -185,7 +185,7 @@ def test_3d_uniaxial_extension_runs_stably_ci():
     ("flow", "n_u"), [("shear", 10), ("shear", 1), ("extension", 1), ("mixed", 1)]
 )
 def test_2d_flow_l2_error_slow(flow, n_u):
-    """The issue's bound: core L2 error <= 5e-2 (bins 0.5h), density <= 5 %."""
+    """The target bound: core L2 error <= 5e-2 (bins 0.5h), density <= 5 %."""
     # shear has the smallest |v_bar| (one component): 40000 steps gave
     # 0.045 +- 0.004, too close to the bound; 60000 steps -> ~0.037
     n_steps = 60000 if flow == "shear" else 40000

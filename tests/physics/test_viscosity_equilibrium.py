@@ -1,4 +1,4 @@
-"""Boundary-free viscosity of the SDPD fluid (issue 2; physics.md section 10).
+"""Boundary-free viscosity of the SDPD fluid (docs/theory.md section 10).
 
 Two measurements of the same quantity, the decay rate nu k^2 of a transverse
 velocity mode:
@@ -8,7 +8,7 @@ velocity mode:
   (Onsager regression: the same law as the equilibrium autocorrelation),
   averaged over independent replicas;
 * equilibrium transverse-current autocorrelation (slow, by hand): no
-  perturbation at all, physics.md section 10.
+  perturbation at all, docs/theory.md section 10.
 """
 
 import numpy as np
@@ -97,7 +97,7 @@ def shear_wave_viscosity(edge, n_rep, seed0=100):
 @pytest.mark.validation
 @pytest.mark.slow
 def test_shear_wave_viscosity_extrapolated_to_zero_wavenumber():
-    """Boundary-free eta at k -> 0 to ~2 % (issue 4, question 1; ~15 min).
+    """Boundary-free eta at k -> 0 to ~2 % (reference for the BC method; ~15 min).
 
     SDPD's transverse viscosity depends on k (docs/validation.md: the
     equilibrium ACF reads 2.79 at kh = 1.26, 2.97 at kh = 0.63). Shear waves

@@ -1,4 +1,4 @@
-"""Walls combined with the arbitrary-flow boundary condition (issue 5; seed Fig. 10).
+"""Walls combined with the arbitrary-flow boundary condition (paper Fig. 10).
 
 The target field is imposed in Omega_bc on the free faces only: wall particles
 are frozen and the imposition touches mobile particles only, so where a wall
@@ -13,8 +13,8 @@ buffer 2h, planar extension eps_dot = 1):
 * open face (permeable membrane, seed Fig. 10c): the same stagnation field
   with no wall, i.e. v_bar = 0 on a face that particles cross by diffusion.
 
-CI runs a few thousand steps; the issue's 1e5-step stability runs are the
-slow variant.
+CI runs a few thousand steps; the 1e5-step stability runs are the slow
+variant.
 """
 
 import numpy as np

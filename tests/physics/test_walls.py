@@ -1,4 +1,4 @@
-"""Walls and flows near walls (issue 5), paper fluid, 2D channel.
+"""Walls and flows near walls, paper fluid, 2D channel.
 
 Channel: box 4 x 6, slab walls of thickness 1 (> h) at the bottom and top
 (frozen particles of the equilibrated fluid, bounce-back reflection), fluid
@@ -139,7 +139,7 @@ def test_poiseuille_flow_in_walled_channel():
 
 
 def couette_startup_profiles(n_rep, seed0=100, U=8.0, n_bins=10, window=0.05):
-    """Ensemble of start-up profiles of walled Couette flow (physics.md 10).
+    """Ensemble of start-up profiles of walled Couette flow (docs/theory.md section 10).
 
     The fluid is at rest; at t = 0 the top wall starts to move with U. Each
     replica samples the slab-averaged x velocity every 2 steps within
