@@ -1,4 +1,4 @@
-"""Polymer validation (issue 6, physics.md sections 9 and 10).
+"""Polymer validation (docs/theory.md sections 9 and 10).
 
 1. FENE dimer statistics with FENE + thermostat only. Isolated dimers (no SDPD
    pressure: the conservative SDPD force cannot be switched off, and even a
@@ -10,9 +10,9 @@
    /2kT)``, ``x = r/lambda``, hence
    ``<r^2> = lambda^2 (D/2) / (D/2 + 1 + k lambda^2/(2 kT))``
    = ``lambda^2/14.5`` (2D) and ``1.5 lambda^2/15 = lambda^2/10`` (3D) for
-   ``k = 25 kT/lambda^2`` (physics.md 9 prints "lambda^2/15" for 3D: that is
-   the denominator of its own formula without the numerator D/2 = 1.5; the
-   exact integral below confirms lambda^2/10).
+   ``k = 25 kT/lambda^2`` (not lambda^2/15 in 3D, which is the denominator of
+   the formula without the numerator D/2 = 1.5; the exact integral below
+   confirms lambda^2/10).
 2. Melts of FENE chains (paper fluid) in Lees-Edwards simple shear: chain
    stretching/orientation and the polymer stress (slow, run by hand).
 """
@@ -31,7 +31,7 @@ from vrheo.physics.bonds import BONDS_OK, add_fene_forces
 
 
 def fene_dimer_r2_exact(dim: int, k: float, lam: float, kT: float) -> float:
-    """Analytic ``<r^2>`` of a FENE dimer in equilibrium (physics.md 9)."""
+    """Analytic ``<r^2>`` of a FENE dimer in equilibrium (docs/theory.md section 9)."""
     return lam**2 * (dim / 2) / (dim / 2 + 1 + k * lam**2 / (2 * kT))
 
 

@@ -2,10 +2,11 @@
 viscosities, the boundary-condition method (shear, planar extension).
 
 Paper fluid: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1, pb = 0,
-automatic dt (physics.md 6). The stress is the IK stress of
+automatic dt (docs/theory.md section 6). The stress is the IK stress of
 ``vrheo.measure.stress`` (without the random virial, an unbiased variance
-reduction: physics.md 7); error bars are standard errors from the statistical
-inefficiency of each series (pymbar). Numbers and commands: docs/validation.md.
+reduction: docs/theory.md section 7); error bars are standard errors from the
+statistical inefficiency of each series (pymbar). Numbers and commands:
+docs/validation.md.
 
 CI set: ``pytest -m "validation and not slow" tests/physics/test_rheometry.py``;
 long ones: ``pytest -m slow tests/physics/test_rheometry.py -s``.
@@ -180,7 +181,7 @@ def test_lees_edwards_shear_viscosity(le_ci):
     print(f"\nLees-Edwards gamma_dot=2: eta_s/eta = {r}; parts/eta = {parts / ETA}")
     # statistics good enough to judge, and within 10 % of the input eta: the
     # SDPD fluid's eta_s differs from the input by kinetic and structural
-    # (conservative-virial) parts, reported, not tuned (physics.md 3, 7)
+    # (conservative-virial) parts, reported, not tuned (docs/theory.md sections 3, 7)
     assert r.sem < 0.04
     assert abs(r.mean - 1.0) < 0.10
     # the dissipative virial carries the input viscosity (within the disorder)
@@ -278,7 +279,7 @@ def _ratio(bc, ref, name):
 def test_boundary_method_agrees_with_lees_edwards_within_3_percent(
     bc_shear_long, references_long
 ):
-    """Question (1) of issue 4: the BC method measures the fluid's own viscosity.
+    """The BC method measures the fluid's own viscosity, to 3 %.
 
     BC simple shear at gamma_dot = 1 (measured core rate), 1e5 steps, against
     Lees-Edwards of the same fluid (8 x 8, the homogeneous k = 0 reference):
@@ -300,8 +301,8 @@ def test_boundary_method_agrees_with_reverse_poiseuille_within_3_percent(
 ):
     """The same against reverse Poiseuille (L_y = 12.8, kh = 0.39, 2e5 steps).
 
-    Session 3: RP over 5 seeds 1.034 +- 0.006 (seed-to-seed error), BC / RP =
-    1.021 +- 0.011 (one seed in session 2: 1.030 +- 0.012).
+    Measured: RP over 5 seeds 1.034 +- 0.006 (seed-to-seed error), BC / RP =
+    1.021 +- 0.011 (one seed alone: 1.030 +- 0.012).
     """
     _, _, rp = references_long
     ratio, err = _ratio(bc_shear_long, rp, "RP 12.8")
@@ -325,7 +326,7 @@ def test_flow_curve_is_flat():
     assert chi2 < 11.3, (chi2, [str(e) for e in etas])
 
 
-# -- boundary-condition method (vrheo.flow, issue 3) --------------------------------
+# -- boundary-condition method (vrheo.flow) -----------------------------------------
 def boundary_method_run(
     flow,
     rate,
@@ -425,7 +426,7 @@ def test_boundary_method_uniaxial_extension_trouton_3d():
     Core 4h, shell 2h, buffer h (8^3 box, 64 000 particles), eps_dot = 2
     (Ma 0.1), velocity reset every step (N_u = 1), stress every 5 steps from
     step 800: ~85 min on one core of the shared machine, plus ~15 min of LE.
-    Session 3: 2.900 +- 0.051 (2.918 +- 0.042 against LE 4.8^3): within 7 % of
+    Measured: 2.900 +- 0.051 (2.918 +- 0.042 against LE 4.8^3): within 7 % of
     3 at 1 sigma, 3 itself 2 sigma away (docs/validation.md).
     """
     from vrheo.measure.rheology import uniaxial_extensional_viscosity
@@ -453,7 +454,7 @@ def test_boundary_method_uniaxial_extension_trouton_3d():
     print(f"3D uniaxial: measured L diag = {np.diag(fit['L']).tolist()}")
     print(f"  +- {np.diag(fit['stderr']).tolist()}; eta_U = {eta_U}")
     print(f"  Trouton vs measured eta_s = {tr}; eta_U(imposed)/eta = {tr_in}")
-    # the issue's 7 % on the central value, and at one standard error
+    # the target 7 % on the central value, and at one standard error
     assert abs(tr.mean - 3.0) < 0.21
     assert abs(tr.mean - 3.0) + tr.sem < 0.21
     assert tr.sem < 0.07
