@@ -12,7 +12,7 @@ import vrheo as vr
 from tests.conftest import make_fluid_sim
 from vrheo.measure.thermo import angular_momentum, total_momentum
 from vrheo.neighbors.brute_force import brute_force_pairs
-from vrheo.physics.sdpd import sdpd_pair_central
+from vrheo.physics.sdpd_pair import sdpd_pair_scalars
 from vrheo.rng import hash_pair, noise_from_hash
 
 
@@ -71,26 +71,28 @@ def test_forces_sum_of_exactly_antisymmetric_pairs(zeta):
     sim = make_fluid_sim(dim=2, edge=3.2, dt=1e-4, jitter=0.05, zeta=zeta)
     sim.run(3)
     st, fl = sim.state, sim.fluid
-    h2, inv_h, f0, a, b, sig_par, sig_perp, key, kind = sim.pair_force_args()
+    pp = sim.pair_params()
     pairs = brute_force_pairs(st.pos, sim.L, 2, fl.h)
     f = np.zeros((st.n, 3))
     for i, j in pairs:
         d = sim.state.box.minimum_image(st.pos[i] - st.pos[j])
         dv = st.vel_pred[i] - st.vel_pred[j]
         r = np.linalg.norm(d)
-        z = np.uint64(hash_pair(key, st.tag[i], st.tag[j], 0))
-        xi = noise_from_hash(z, kind)
-        sc, sd, sr = sdpd_pair_central(
+        z = np.uint64(hash_pair(pp.key, st.tag[i], st.tag[j], 0))
+        xi = noise_from_hash(z, pp.noise_kind)
+        # from the pair's densities, independently of the state's 1/d, 1/sqrt(d)
+        sc, sd, sr = sdpd_pair_scalars(
             r,
+            1.0 / r,
             d @ dv,
-            st.P[i],
-            st.P[j],
-            st.d[i],
-            st.d[j],
-            inv_h,
-            f0,
-            a + b,
-            sig_par,
+            st.P[i] + st.P[j],
+            1.0 / (st.d[i] * st.d[j]),
+            1.0 / np.sqrt(st.d[i] * st.d[j]),
+            pp.inv_h,
+            pp.f0,
+            np.sqrt(pp.f0),
+            pp.a + pp.b,
+            pp.sig_par,
             xi,
         )
         f[i] += (sc + sd + sr) * d

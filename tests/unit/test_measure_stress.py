@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 import vrheo as vr
 from tests.conftest import make_fluid_sim
@@ -18,10 +19,50 @@ from vrheo.measure.stress import (
     global_virial_stress,
     ik_stress,
     ik_stress_sums,
-    pair_force_sums,
     region_fraction,
     total_stress,
 )
+from vrheo.physics.sdpd_pair import (
+    pair_force_parts,
+    pair_row,
+    pair_separation,
+    sdpd_pair,
+)
+
+
+@njit
+def pair_force_sums(
+    pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L, dim,
+    le_offset, le_dv, pp, force,
+):  # fmt: skip
+    """Per-particle sums of the stress passes' pair forces (serial).
+
+    Each unordered pair (i < j) adds ``f_ij`` (the stress passes' three parts,
+    ``pair_force_parts``) to ``force[i]`` and ``-f_ij`` to ``force[j]``;
+    frozen particles get no force (as in the integrator), so ``force`` equals
+    ``state.force`` of the integrator to round-off when no body force acts.
+    """
+    force[:, :] = 0.0
+    for i in range(pos.shape[0]):
+        row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
+        for kk in range(start[i], start[i + 1]):
+            j = idx[kk]
+            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                continue
+            dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+            if r2 >= pp.h2:
+                continue
+            q = sdpd_pair(
+                row, j, dx, dy, dz, cr, r2, vel_pred, d, P, inv_d, inv_sqrt_d,
+                tag, dim, le_dv, pp,
+            )  # fmt: skip
+            f = pair_force_parts(q, dx, dy, dz, pp.a)
+            ft = (f[0] + f[3] + f[6], f[1] + f[4] + f[7], f[2] + f[5] + f[8])
+            for al in range(3):
+                if frozen[i] == 0:
+                    force[i, al] += ft[al]
+                if frozen[j] == 0:
+                    force[j, al] -= ft[al]
 
 
 def _random_segments(rng, L, dim, n, max_len):
@@ -212,7 +253,7 @@ def test_stress_pair_forces_equal_integrator_forces(case):
         st.dim,
         sim.le_offset,
         sim.le_dv,
-        *sim.pair_force_args(),
+        sim.pair_params(),
         f,
     )
     scale = np.abs(st.force).max()

@@ -16,13 +16,12 @@ of the segment shifted by the periodic / Lees-Edwards box vectors are tested
 for segments that leave the box). The first index of ``f (x) r`` is the force
 component; the tensor is not symmetrised. Units: stress = force/length^(D-1).
 
-The pair forces are evaluated by the same scalar functions and with the same
-arguments as the integrator (``compute_sdpd_forces``: ``minimum_image``,
-``sdpd_pair_scalars`` with the per-particle ``1/d`` and ``1/sqrt(d)`` of the
-state, ``sdpd_pair_perp``, the pair random number of the
-current step, velocities ``state.vel_pred``), so the stress and the dynamics
-can never disagree.
-
+The pair forces are evaluated by the same inline functions and with the same
+arguments as the integrator (``compute_sdpd_forces``): ``physics.sdpd_pair``
+(``pair_separation``, ``sdpd_pair``) with the per-particle ``1/d`` and
+``1/sqrt(d)`` of the state, the step's ``sim.pair_params()`` (pair random
+numbers of the current step) and velocities ``state.vel_pred``, so the stress
+and the dynamics can never disagree.
 Conventions:
 
 * Each unordered pair is visited once, from the lower row ``i < j`` of the
@@ -54,9 +53,14 @@ import numpy as np
 from numba import njit, prange
 
 from ..neighbors.verlet import minimum_image
-from ..physics.sdpd import pair_random_vector, sdpd_pair_perp, sdpd_pair_scalars
-from ..rng import hash_pair, noise_from_hash
+from ..physics.sdpd_pair import (
+    pair_force_parts,
+    pair_row,
+    pair_separation,
+    sdpd_pair,
+)
 
+# parts of the stress: the second axis of the (n_bins, N_PARTS, 3, 3) sums
 PART_KINETIC = 0
 PART_CONSERVATIVE = 1
 PART_DISSIPATIVE = 2
@@ -70,178 +74,6 @@ N_CHUNKS = 32
 
 
 # -- compiled kernels -----------------------------------------------------------
-@njit(inline="always", cache=True)
-def pair_force_parts_at(
-    i,
-    j,
-    dx,
-    dy,
-    dz,
-    cr,
-    r2,
-    vel,
-    d,
-    P,
-    inv_d,
-    inv_sqrt_d,
-    tag,
-    dim,
-    le_dv,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
-):
-    """Pair force on ``i`` due to ``j`` split into its three SDPD parts.
-
-    Given the minimum image ``(dx, dy, dz, cr)`` of ``r_ij`` (``r2 < h^2``),
-    this is the pair body of ``physics.sdpd.compute_sdpd_forces`` exactly:
-    velocity difference with the Lees-Edwards jump ``cr le_dv``, the pair
-    random number of the step, ``sdpd_pair_scalars`` (with the state's
-    ``inv_d = 1/d``, ``inv_sqrt_d = 1/sqrt(d)``) and, for ``a > 0``,
-    ``sdpd_pair_perp``.
-
-    Returns:
-        ``(fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)`` [force].
-    """
-    r = math.sqrt(r2)
-    dvx = vel[i, 0] - vel[j, 0] - cr * le_dv
-    dvy = vel[i, 1] - vel[j, 1]
-    dvz = vel[i, 2] - vel[j, 2]
-    ti = tag[i]
-    tj = tag[j]
-    # sig_par = 0: the caller does not want the random part (it is then zero
-    # exactly), so the pair hash is skipped
-    xi_ij = noise_from_hash(hash_pair(key, ti, tj, 0), noise_kind) if sig_par else 0.0
-    s_C, s_D, s_R = sdpd_pair_scalars(
-        r,
-        1.0 / r,
-        dx * dvx + dy * dvy + dz * dvz,
-        P[i] + P[j],
-        inv_d[i] * inv_d[j],
-        inv_sqrt_d[i] * inv_sqrt_d[j],
-        inv_h,
-        f0,
-        math.sqrt(f0),
-        a + b,
-        sig_par,
-        xi_ij,
-    )
-    fDx = s_D * dx
-    fDy = s_D * dy
-    fDz = s_D * dz
-    fRx = s_R * dx
-    fRy = s_R * dy
-    fRz = s_R * dz
-    if a > 0.0:
-        x1, x2, x3 = 0.0, 0.0, 0.0
-        if sig_perp:
-            x1, x2, x3 = pair_random_vector(key, ti, tj, noise_kind, dim)
-        inv_r = 1.0 / r
-        q = sdpd_pair_perp(
-            r,
-            dx * inv_r,
-            dy * inv_r,
-            dz * inv_r,
-            dvx,
-            dvy,
-            dvz,
-            d[i],
-            d[j],
-            inv_h,
-            f0,
-            a,
-            sig_perp,
-            x1,
-            x2,
-            x3,
-        )
-        fDx += q[0]
-        fDy += q[1]
-        fDz += q[2]
-        fRx += q[3]
-        fRy += q[4]
-        fRz += q[5]
-    return (s_C * dx, s_C * dy, s_C * dz, fDx, fDy, fDz, fRx, fRy, fRz)
-
-
-@njit(inline="always", cache=True)
-def pair_force_parts(
-    i,
-    j,
-    pos,
-    vel,
-    d,
-    P,
-    inv_d,
-    inv_sqrt_d,
-    tag,
-    L,
-    dim,
-    le_offset,
-    le_dv,
-    h2,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
-):
-    """``minimum_image`` + ``pair_force_parts_at`` for rows ``i``, ``j``.
-
-    Returns:
-        ``(inside, (dx, dy, dz), f)``: ``inside`` False when ``|r_ij| >= h``
-        (then ``f`` is zeros); ``r_ij`` [length]; ``f`` the 9 force values.
-    """
-    dx, dy, dz, cr = minimum_image(
-        pos[i, 0],
-        pos[i, 1],
-        pos[i, 2],
-        pos[j, 0],
-        pos[j, 1],
-        pos[j, 2],
-        L,
-        dim,
-        le_offset,
-    )
-    r2 = dx * dx + dy * dy + dz * dz
-    if r2 >= h2:
-        return False, (dx, dy, dz), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    f = pair_force_parts_at(
-        i,
-        j,
-        dx,
-        dy,
-        dz,
-        cr,
-        r2,
-        vel,
-        d,
-        P,
-        inv_d,
-        inv_sqrt_d,
-        tag,
-        dim,
-        le_dv,
-        inv_h,
-        f0,
-        a,
-        b,
-        sig_par,
-        sig_perp,
-        key,
-        noise_kind,
-    )
-    return True, (dx, dy, dz), f
-
-
 @njit(inline="always", cache=True)
 def _clip_axis(s_in, s_out, x0, D, lo, hi):
     """Intersect the parameter interval [s_in, s_out] with lo <= x0 + s D < hi."""
@@ -278,7 +110,7 @@ def _bin_range(a0, a1, lo, w, nb):
 
 
 @njit(inline="always", cache=True)
-def _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim):
+def segment_bbox(x0, y0, z0, rx, ry, rz, L, dim):
     """Bounding box of the segment r_i -> r_i - r_ij and whether it is in the box."""
     xa = min(x0, x0 - rx)
     xb = max(x0, x0 - rx)
@@ -292,6 +124,22 @@ def _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim):
         zb = max(z0, z0 - rz)
         inside = inside and za >= 0.0 and zb < L[2]
     return xa, xb, ya, yb, za, zb, inside
+
+
+@njit(inline="always", cache=True)
+def bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim):
+    """True when the box ``[xa, xb] x [ya, yb] (x [za, zb])`` misses ``[lo, hi)``."""
+    if xb < lo[0] or xa >= hi[0] or yb < lo[1] or ya >= hi[1]:
+        return True
+    return dim == 3 and (zb < lo[2] or za >= hi[2])
+
+
+@njit(inline="always", cache=True)
+def segment_misses_region(x0, y0, z0, rx, ry, rz, L, dim, lo, hi):
+    """True when the segment ``r_i -> r_i - r_ij`` lies in the box and misses
+    ``[lo, hi)`` (a cheap reject before the pair force; False when unsure)."""
+    xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    return inside and bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim)
 
 
 @njit(inline="always", cache=True)
@@ -358,11 +206,9 @@ def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
     Sums over the periodic (and Lees-Edwards shifted) images of the segment,
     so a segment crossing a box face is counted where it physically lies.
     """
-    xa, xb, ya, yb, za, zb, inside = _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
     if inside:
-        if xb < lo[0] or xa >= hi[0] or yb < lo[1] or ya >= hi[1]:
-            return 0.0
-        if dim == 3 and (zb < lo[2] or za >= hi[2]):
+        if bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim):
             return 0.0
         return segment_fraction(
             x0,
@@ -440,25 +286,65 @@ def _add_outer(buf, a, part0, n_f, w, F, r, dim):
 
 
 @njit(inline="always", cache=True)
-def _deposit_segment(
-    x0,
-    y0,
-    z0,
-    rx,
-    ry,
-    rz,
-    L,
-    dim,
-    le_offset,
-    lo,
-    width,
-    nb,
-    exact_box,
-    F,
-    part0,
-    n_f,
-    buf,
-):
+def _single_bin(xa, xb, ya, yb, za, zb, lo, width, nb, dim):
+    """Index of the grid bin holding the whole bounding box, or -1."""
+    ta = (xa - lo[0]) / width[0]
+    tb = (xb - lo[0]) / width[0]
+    ua = (ya - lo[1]) / width[1]
+    ub = (yb - lo[1]) / width[1]
+    if ta >= 0.0 and tb < nb[0] and ua >= 0.0 and ub < nb[1]:
+        ix = int(np.floor(ta))
+        iy = int(np.floor(ua))
+        iz = 0
+        same = ix == int(np.floor(tb)) and iy == int(np.floor(ub))
+        if dim == 3:
+            va = (za - lo[2]) / width[2]
+            vb = (zb - lo[2]) / width[2]
+            if va >= 0.0 and vb < nb[2]:
+                iz = int(np.floor(va))
+                same = same and iz == int(np.floor(vb))
+            else:
+                same = False
+        if same:
+            return (iz * nb[1] + iy) * nb[0] + ix
+    return -1
+
+
+@njit(inline="always", cache=True)
+def _deposit_image(
+    x0, y0, z0, r, box_lo, box_hi, lo, width, nb, dim, F, part0, n_f, buf
+):  # fmt: skip
+    """``deposit_segment`` for one image of the segment: ``(x0, y0, z0)`` its
+    start, ``box_lo``/``box_hi`` its bounding box (both shifted alike)."""
+    ix0, ix1 = _bin_range(box_lo[0], box_hi[0], lo[0], width[0], nb[0])
+    iy0, iy1 = _bin_range(box_lo[1], box_hi[1], lo[1], width[1], nb[1])
+    iz0 = 0
+    iz1 = 0
+    if dim == 3:
+        iz0, iz1 = _bin_range(box_lo[2], box_hi[2], lo[2], width[2], nb[2])
+    for iz in range(iz0, iz1 + 1):
+        bz0 = lo[2] + iz * width[2]
+        bz1 = lo[2] + (iz + 1) * width[2]
+        for iy in range(iy0, iy1 + 1):
+            by0 = lo[1] + iy * width[1]
+            by1 = lo[1] + (iy + 1) * width[1]
+            for ix in range(ix0, ix1 + 1):
+                bx0 = lo[0] + ix * width[0]
+                bx1 = lo[0] + (ix + 1) * width[0]
+                ell = segment_fraction(
+                    x0, y0, z0, -r[0], -r[1], -r[2], bx0, by0, bz0, bx1, by1,
+                    bz1, dim,
+                )  # fmt: skip
+                if ell > 0.0:
+                    a = (iz * nb[1] + iy) * nb[0] + ix
+                    _add_outer(buf, a, part0, n_f, ell, F, r, dim)
+
+
+@njit(inline="always", cache=True)
+def deposit_segment(
+    x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, width, nb, exact_box, F,
+    part0, n_f, buf,
+):  # fmt: skip
     """Add ``ell^a_ij F_k (x) r_ij`` to ``buf[a, part0 + k]`` for every bin ``a``.
 
     ``(x0, y0, z0) = r_i`` (inside the box), the segment runs to
@@ -472,30 +358,13 @@ def _deposit_segment(
     if exact_box:
         _add_outer(buf, 0, part0, n_f, 1.0, F, r, dim)
         return
-    xa, xb, ya, yb, za, zb, inside = _segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
     if inside:
         # fast path: both ends in the same bin of the grid -> ell = 1 there
-        ta = (xa - lo[0]) / width[0]
-        tb = (xb - lo[0]) / width[0]
-        ua = (ya - lo[1]) / width[1]
-        ub = (yb - lo[1]) / width[1]
-        if ta >= 0.0 and tb < nb[0] and ua >= 0.0 and ub < nb[1]:
-            ix = int(np.floor(ta))
-            iy = int(np.floor(ua))
-            iz = 0
-            same = ix == int(np.floor(tb)) and iy == int(np.floor(ub))
-            if dim == 3:
-                va = (za - lo[2]) / width[2]
-                vb = (zb - lo[2]) / width[2]
-                if va >= 0.0 and vb < nb[2]:
-                    iz = int(np.floor(va))
-                    same = same and iz == int(np.floor(vb))
-                else:
-                    same = False
-            if same:
-                a = (iz * nb[1] + iy) * nb[0] + ix
-                _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
-                return
+        a = _single_bin(xa, xb, ya, yb, za, zb, lo, width, nb, dim)
+        if a >= 0:
+            _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
+            return
     sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
     hix_r = lo[0] + nb[0] * width[0]
     hiy_r = lo[1] + nb[1] * width[1]
@@ -514,39 +383,133 @@ def _deposit_segment(
                     continue
                 if dim == 3 and (zb + shz < lo[2] or za + shz >= hiz_r):
                     continue
-                ix0, ix1 = _bin_range(xa + shx, xb + shx, lo[0], width[0], nb[0])
-                iy0, iy1 = _bin_range(ya + shy, yb + shy, lo[1], width[1], nb[1])
-                iz0 = 0
-                iz1 = 0
-                if dim == 3:
-                    iz0, iz1 = _bin_range(za + shz, zb + shz, lo[2], width[2], nb[2])
-                for iz in range(iz0, iz1 + 1):
-                    bz0 = lo[2] + iz * width[2]
-                    bz1 = lo[2] + (iz + 1) * width[2]
-                    for iy in range(iy0, iy1 + 1):
-                        by0 = lo[1] + iy * width[1]
-                        by1 = lo[1] + (iy + 1) * width[1]
-                        for ix in range(ix0, ix1 + 1):
-                            bx0 = lo[0] + ix * width[0]
-                            bx1 = lo[0] + (ix + 1) * width[0]
-                            ell = segment_fraction(
-                                x0 + shx,
-                                y0 + shy,
-                                z0 + shz,
-                                -rx,
-                                -ry,
-                                -rz,
-                                bx0,
-                                by0,
-                                bz0,
-                                bx1,
-                                by1,
-                                bz1,
-                                dim,
-                            )
-                            if ell > 0.0:
-                                a = (iz * nb[1] + iy) * nb[0] + ix
-                                _add_outer(buf, a, part0, n_f, ell, F, r, dim)
+                _deposit_image(
+                    x0 + shx, y0 + shy, z0 + shz, r,
+                    (xa + shx, ya + shy, za + shz), (xb + shx, yb + shy, zb + shz),
+                    lo, width, nb, dim, F, part0, n_f, buf,
+                )  # fmt: skip
+
+
+@njit(inline="always", cache=True)
+def _pair_parts(
+    row, j, dx, dy, dz, cr, r2, vel, d, P, inv_d, inv_sqrt_d, tag, dim, le_dv, pp
+):
+    """``(fCx, fCy, fCz, fDx, fDy, fDz, fRx, fRy, fRz)`` of the pair (i, j)."""
+    f = sdpd_pair(
+        row, j, dx, dy, dz, cr, r2, vel, d, P, inv_d, inv_sqrt_d, tag, dim, le_dv, pp
+    )
+    return pair_force_parts(f, dx, dy, dz, pp.a)
+
+
+@njit(inline="always", cache=True)
+def _one_bin_row(
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    le_offset, le_dv, pp, exact_box, lo, hi, acc,
+):  # fmt: skip
+    """Row ``i`` of ``one_bin_pair_virial_rows``; ``dim`` a literal 2 or 3 (so
+    each dimension compiles to its own loop, the 3x3 sums in registers)."""
+    row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    s000 = 0.0
+    s001 = 0.0
+    s002 = 0.0
+    s010 = 0.0
+    s011 = 0.0
+    s012 = 0.0
+    s020 = 0.0
+    s021 = 0.0
+    s022 = 0.0
+    s100 = 0.0
+    s101 = 0.0
+    s102 = 0.0
+    s110 = 0.0
+    s111 = 0.0
+    s112 = 0.0
+    s120 = 0.0
+    s121 = 0.0
+    s122 = 0.0
+    s200 = 0.0
+    s201 = 0.0
+    s202 = 0.0
+    s210 = 0.0
+    s211 = 0.0
+    s212 = 0.0
+    s220 = 0.0
+    s221 = 0.0
+    s222 = 0.0
+    for kk in range(start[i], start[i + 1]):
+        j = idx[kk]
+        if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+            continue
+        dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+        if r2 >= pp.h2:
+            continue
+        w = 1.0
+        if not exact_box:
+            w = region_fraction(
+                row.x, row.y, row.z, dx, dy, dz, L, dim, le_offset, lo, hi
+            )
+            if w <= 0.0:
+                continue
+        f = _pair_parts(
+            row, j, dx, dy, dz, cr, r2, vel, d, P, inv_d, inv_sqrt_d, tag,
+            dim, le_dv, pp,
+        )  # fmt: skip
+        s000 += w * f[0] * dx
+        s001 += w * f[0] * dy
+        s010 += w * f[1] * dx
+        s011 += w * f[1] * dy
+        s100 += w * f[3] * dx
+        s101 += w * f[3] * dy
+        s110 += w * f[4] * dx
+        s111 += w * f[4] * dy
+        s200 += w * f[6] * dx
+        s201 += w * f[6] * dy
+        s210 += w * f[7] * dx
+        s211 += w * f[7] * dy
+        if dim == 3:
+            s002 += w * f[0] * dz
+            s012 += w * f[1] * dz
+            s020 += w * f[2] * dx
+            s021 += w * f[2] * dy
+            s022 += w * f[2] * dz
+            s102 += w * f[3] * dz
+            s112 += w * f[4] * dz
+            s120 += w * f[5] * dx
+            s121 += w * f[5] * dy
+            s122 += w * f[5] * dz
+            s202 += w * f[6] * dz
+            s212 += w * f[7] * dz
+            s220 += w * f[8] * dx
+            s221 += w * f[8] * dy
+            s222 += w * f[8] * dz
+    acc[i, 0] = s000
+    acc[i, 1] = s001
+    acc[i, 3] = s010
+    acc[i, 4] = s011
+    acc[i, 9] = s100
+    acc[i, 10] = s101
+    acc[i, 12] = s110
+    acc[i, 13] = s111
+    acc[i, 18] = s200
+    acc[i, 19] = s201
+    acc[i, 21] = s210
+    acc[i, 22] = s211
+    if dim == 3:
+        acc[i, 2] = s002
+        acc[i, 5] = s012
+        acc[i, 6] = s020
+        acc[i, 7] = s021
+        acc[i, 8] = s022
+        acc[i, 11] = s102
+        acc[i, 14] = s112
+        acc[i, 15] = s120
+        acc[i, 16] = s121
+        acc[i, 17] = s122
+        acc[i, 20] = s202
+        acc[i, 23] = s212
+        acc[i, 24] = s220
+        acc[i, 25] = s221
+        acc[i, 26] = s222
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -565,15 +528,7 @@ def one_bin_pair_virial_rows(
     dim,
     le_offset,
     le_dv,
-    h2,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
+    pp,
     exact_box,
     lo,
     hi,
@@ -591,261 +546,28 @@ def one_bin_pair_virial_rows(
         (as ``bin_ik_stress``); lo, hi: (3,) region corners.
         acc: (N, 27) output, ``acc[i, 9 p + 3 al + be]`` with p = 0, 1, 2 the
             conservative, dissipative, random part; rows are summed serially
-            by the caller.
+            by the caller (rows far from the region are left untouched).
     """
     n = pos.shape[0]
-    h = math.sqrt(h2)
+    h = math.sqrt(pp.h2)
     if dim == 2:
         for i in prange(n):
-            if not exact_box and row_far_from_region(
-                pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, h
+            if exact_box or not row_far_from_region(
+                pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, 2, le_offset, h
             ):
-                continue
-            s000 = 0.0
-            s001 = 0.0
-            s010 = 0.0
-            s011 = 0.0
-            s100 = 0.0
-            s101 = 0.0
-            s110 = 0.0
-            s111 = 0.0
-            s200 = 0.0
-            s201 = 0.0
-            s210 = 0.0
-            s211 = 0.0
-            for kk in range(start[i], start[i + 1]):
-                j = idx[kk]
-                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
-                    continue
-                dx, dy, dz, cr = minimum_image(
-                    pos[i, 0],
-                    pos[i, 1],
-                    pos[i, 2],
-                    pos[j, 0],
-                    pos[j, 1],
-                    pos[j, 2],
-                    L,
-                    dim,
-                    le_offset,
-                )
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h2:
-                    continue
-                w = 1.0
-                if not exact_box:
-                    w = region_fraction(
-                        pos[i, 0],
-                        pos[i, 1],
-                        pos[i, 2],
-                        dx,
-                        dy,
-                        dz,
-                        L,
-                        dim,
-                        le_offset,
-                        lo,
-                        hi,
-                    )
-                    if w <= 0.0:
-                        continue
-                f = pair_force_parts_at(
-                    i,
-                    j,
-                    dx,
-                    dy,
-                    dz,
-                    cr,
-                    r2,
-                    vel_pred,
-                    d,
-                    P,
-                    inv_d,
-                    inv_sqrt_d,
-                    tag,
-                    dim,
-                    le_dv,
-                    inv_h,
-                    f0,
-                    a,
-                    b,
-                    sig_par,
-                    sig_perp,
-                    key,
-                    noise_kind,
-                )
-                r = (dx, dy, dz)
-                s000 += w * f[0] * r[0]
-                s001 += w * f[0] * r[1]
-                s010 += w * f[1] * r[0]
-                s011 += w * f[1] * r[1]
-                s100 += w * f[3] * r[0]
-                s101 += w * f[3] * r[1]
-                s110 += w * f[4] * r[0]
-                s111 += w * f[4] * r[1]
-                s200 += w * f[6] * r[0]
-                s201 += w * f[6] * r[1]
-                s210 += w * f[7] * r[0]
-                s211 += w * f[7] * r[1]
-            acc[i, 0] = s000
-            acc[i, 1] = s001
-            acc[i, 3] = s010
-            acc[i, 4] = s011
-            acc[i, 9] = s100
-            acc[i, 10] = s101
-            acc[i, 12] = s110
-            acc[i, 13] = s111
-            acc[i, 18] = s200
-            acc[i, 19] = s201
-            acc[i, 21] = s210
-            acc[i, 22] = s211
+                _one_bin_row(
+                    i, 2, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                    start, idx, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
+                )  # fmt: skip
         return
     for i in prange(n):
-        if not exact_box and row_far_from_region(
-            pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, h
+        if exact_box or not row_far_from_region(
+            pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, 3, le_offset, h
         ):
-            continue
-        s000 = 0.0
-        s001 = 0.0
-        s002 = 0.0
-        s010 = 0.0
-        s011 = 0.0
-        s012 = 0.0
-        s020 = 0.0
-        s021 = 0.0
-        s022 = 0.0
-        s100 = 0.0
-        s101 = 0.0
-        s102 = 0.0
-        s110 = 0.0
-        s111 = 0.0
-        s112 = 0.0
-        s120 = 0.0
-        s121 = 0.0
-        s122 = 0.0
-        s200 = 0.0
-        s201 = 0.0
-        s202 = 0.0
-        s210 = 0.0
-        s211 = 0.0
-        s212 = 0.0
-        s220 = 0.0
-        s221 = 0.0
-        s222 = 0.0
-        for kk in range(start[i], start[i + 1]):
-            j = idx[kk]
-            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
-                continue
-            dx, dy, dz, cr = minimum_image(
-                pos[i, 0],
-                pos[i, 1],
-                pos[i, 2],
-                pos[j, 0],
-                pos[j, 1],
-                pos[j, 2],
-                L,
-                dim,
-                le_offset,
-            )
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= h2:
-                continue
-            w = 1.0
-            if not exact_box:
-                w = region_fraction(
-                    pos[i, 0],
-                    pos[i, 1],
-                    pos[i, 2],
-                    dx,
-                    dy,
-                    dz,
-                    L,
-                    dim,
-                    le_offset,
-                    lo,
-                    hi,
-                )
-                if w <= 0.0:
-                    continue
-            f = pair_force_parts_at(
-                i,
-                j,
-                dx,
-                dy,
-                dz,
-                cr,
-                r2,
-                vel_pred,
-                d,
-                P,
-                inv_d,
-                inv_sqrt_d,
-                tag,
-                dim,
-                le_dv,
-                inv_h,
-                f0,
-                a,
-                b,
-                sig_par,
-                sig_perp,
-                key,
-                noise_kind,
-            )
-            r = (dx, dy, dz)
-            s000 += w * f[0] * r[0]
-            s001 += w * f[0] * r[1]
-            s002 += w * f[0] * r[2]
-            s010 += w * f[1] * r[0]
-            s011 += w * f[1] * r[1]
-            s012 += w * f[1] * r[2]
-            s020 += w * f[2] * r[0]
-            s021 += w * f[2] * r[1]
-            s022 += w * f[2] * r[2]
-            s100 += w * f[3] * r[0]
-            s101 += w * f[3] * r[1]
-            s102 += w * f[3] * r[2]
-            s110 += w * f[4] * r[0]
-            s111 += w * f[4] * r[1]
-            s112 += w * f[4] * r[2]
-            s120 += w * f[5] * r[0]
-            s121 += w * f[5] * r[1]
-            s122 += w * f[5] * r[2]
-            s200 += w * f[6] * r[0]
-            s201 += w * f[6] * r[1]
-            s202 += w * f[6] * r[2]
-            s210 += w * f[7] * r[0]
-            s211 += w * f[7] * r[1]
-            s212 += w * f[7] * r[2]
-            s220 += w * f[8] * r[0]
-            s221 += w * f[8] * r[1]
-            s222 += w * f[8] * r[2]
-        acc[i, 0] = s000
-        acc[i, 1] = s001
-        acc[i, 2] = s002
-        acc[i, 3] = s010
-        acc[i, 4] = s011
-        acc[i, 5] = s012
-        acc[i, 6] = s020
-        acc[i, 7] = s021
-        acc[i, 8] = s022
-        acc[i, 9] = s100
-        acc[i, 10] = s101
-        acc[i, 11] = s102
-        acc[i, 12] = s110
-        acc[i, 13] = s111
-        acc[i, 14] = s112
-        acc[i, 15] = s120
-        acc[i, 16] = s121
-        acc[i, 17] = s122
-        acc[i, 18] = s200
-        acc[i, 19] = s201
-        acc[i, 20] = s202
-        acc[i, 21] = s210
-        acc[i, 22] = s211
-        acc[i, 23] = s212
-        acc[i, 24] = s220
-        acc[i, 25] = s221
-        acc[i, 26] = s222
+            _one_bin_row(
+                i, 3, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                start, idx, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
+            )  # fmt: skip
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -864,15 +586,7 @@ def bin_ik_stress(
     dim,
     le_offset,
     le_dv,
-    h2,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
+    pp,
     lo,
     width,
     nb,
@@ -892,7 +606,7 @@ def bin_ik_stress(
             ``j > i`` entries are used).
         L, dim, le_offset, le_dv: box (3,), dimension, Lees-Edwards offset
             and velocity jump.
-        h2 .. noise_kind: ``sim.pair_force_args()`` of the current step.
+        pp: ``sim.pair_params()`` of the current step (``PairParams``).
         lo: (3,) lower corner of the bin grid [length]; width: (3,) bin edge
             lengths; nb: (3,) int64 bins per axis (nb[2] = 1 in 2D).
         exact_box: True when the grid is the whole box with one bin.
@@ -906,7 +620,7 @@ def bin_ik_stress(
     hi = np.empty(3)
     for k in range(3):
         hi[k] = lo[k] + nb[k] * width[k]
-    h = math.sqrt(h2)
+    h = math.sqrt(pp.h2)
     buf = np.zeros((n_chunks, n_bins, N_PARTS, 3, 3))
     for c in prange(n_chunks):
         i0 = (c * n) // n_chunks
@@ -920,73 +634,27 @@ def bin_ik_stress(
                 x0, y0, z0, lo, hi, L, dim, le_offset, h
             ):
                 continue
+            row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
             for kk in range(start[i], start[i + 1]):
                 j = idx[kk]
                 if j <= i or (frozen[i] != 0 and frozen[j] != 0):
                     continue
-                dx, dy, dz, cr = minimum_image(
-                    x0, y0, z0, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
-                )
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h2:
+                dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+                if r2 >= pp.h2:
                     continue
-                if not exact_box:
-                    # cheap reject of segments that miss the grid entirely
-                    xa, xb, ya, yb, za, zb, inside = _segment_bbox(
-                        x0, y0, z0, dx, dy, dz, L, dim
-                    )
-                    if inside and (
-                        xb < lo[0]
-                        or xa >= hi[0]
-                        or yb < lo[1]
-                        or ya >= hi[1]
-                        or (dim == 3 and (zb < lo[2] or za >= hi[2]))
-                    ):
-                        continue
-                f = pair_force_parts_at(
-                    i,
-                    j,
-                    dx,
-                    dy,
-                    dz,
-                    cr,
-                    r2,
-                    vel_pred,
-                    d,
-                    P,
-                    inv_d,
-                    inv_sqrt_d,
-                    tag,
-                    dim,
-                    le_dv,
-                    inv_h,
-                    f0,
-                    a,
-                    b,
-                    sig_par,
-                    sig_perp,
-                    key,
-                    noise_kind,
-                )
-                _deposit_segment(
-                    x0,
-                    y0,
-                    z0,
-                    dx,
-                    dy,
-                    dz,
-                    L,
-                    dim,
-                    le_offset,
-                    lo,
-                    width,
-                    nb,
-                    exact_box,
-                    f,
-                    PART_CONSERVATIVE,
-                    3,
-                    bc,
-                )
+                # cheap reject of segments that miss the grid entirely
+                if not exact_box and segment_misses_region(
+                    x0, y0, z0, dx, dy, dz, L, dim, lo, hi
+                ):
+                    continue
+                f = _pair_parts(
+                    row, j, dx, dy, dz, cr, r2, vel_pred, d, P, inv_d,
+                    inv_sqrt_d, tag, dim, le_dv, pp,
+                )  # fmt: skip
+                deposit_segment(
+                    x0, y0, z0, dx, dy, dz, L, dim, le_offset, lo, width, nb,
+                    exact_box, f, PART_CONSERVATIVE, 3, bc,
+                )  # fmt: skip
     for a_ in range(n_bins):
         for p in range(PART_CONSERVATIVE, PART_RANDOM + 1):
             for al in range(3):
@@ -1013,37 +681,17 @@ def bin_extra_pair_virial(
     for k in range(i_rows.shape[0]):
         i = i_rows[k]
         j = j_rows[k]
+        x0 = pos[i, 0]
+        y0 = pos[i, 1]
+        z0 = pos[i, 2]
         rx, ry, rz, cr = minimum_image(
-            pos[i, 0],
-            pos[i, 1],
-            pos[i, 2],
-            pos[j, 0],
-            pos[j, 1],
-            pos[j, 2],
-            L,
-            dim,
-            le_offset,
+            x0, y0, z0, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
         )
         F = (f_ij[k, 0], f_ij[k, 1], f_ij[k, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        _deposit_segment(
-            pos[i, 0],
-            pos[i, 1],
-            pos[i, 2],
-            rx,
-            ry,
-            rz,
-            L,
-            dim,
-            le_offset,
-            lo,
-            width,
-            nb,
-            exact_box,
-            F,
-            part,
-            1,
-            out,
-        )
+        deposit_segment(
+            x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, width, nb, exact_box,
+            F, part, 1, out,
+        )  # fmt: skip
 
 
 @njit(cache=True)
@@ -1091,56 +739,31 @@ def global_pair_virial(
     dim,
     le_offset,
     le_dv,
-    h2,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
+    pp,
     out,
 ):
     """``sum_{i<j} f_ij (x) r_ij`` over the whole box, by part (no clipping).
 
-    Per-row accumulation (row i holds its pairs with j > i), then a serial
-    sum over rows. ``out``: (N_PARTS, 3, 3); parts 1-3 overwritten.
+    Arguments as ``bin_ik_stress``. Per-row accumulation (row i holds its
+    pairs with j > i), then a serial sum over rows. ``out``: (N_PARTS, 3, 3);
+    parts 1-3 overwritten [force length].
     """
     n = pos.shape[0]
     rows = np.zeros((n, 3, 3, 3))
     for i in prange(n):
+        row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
         for kk in range(start[i], start[i + 1]):
             j = idx[kk]
             if j <= i or (frozen[i] != 0 and frozen[j] != 0):
                 continue
-            q = pair_force_parts(
-                i,
-                j,
-                pos,
-                vel_pred,
-                d,
-                P,
-                inv_d,
-                inv_sqrt_d,
-                tag,
-                L,
-                dim,
-                le_offset,
-                le_dv,
-                h2,
-                inv_h,
-                f0,
-                a,
-                b,
-                sig_par,
-                sig_perp,
-                key,
-                noise_kind,
-            )
-            inside, r, f = q
-            if not inside:
+            dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+            if r2 >= pp.h2:
                 continue
+            f = _pair_parts(
+                row, j, dx, dy, dz, cr, r2, vel_pred, d, P, inv_d, inv_sqrt_d,
+                tag, dim, le_dv, pp,
+            )  # fmt: skip
+            r = (dx, dy, dz)
             fC = (f[0], f[1], f[2])
             fD = (f[3], f[4], f[5])
             fR = (f[6], f[7], f[8])
@@ -1158,83 +781,6 @@ def global_pair_virial(
                 out[1 + p, al, be] = s
 
 
-@njit(cache=True)
-def pair_force_sums(
-    pos,
-    vel_pred,
-    d,
-    P,
-    inv_d,
-    inv_sqrt_d,
-    tag,
-    frozen,
-    start,
-    idx,
-    L,
-    dim,
-    le_offset,
-    le_dv,
-    h2,
-    inv_h,
-    f0,
-    a,
-    b,
-    sig_par,
-    sig_perp,
-    key,
-    noise_kind,
-    force,
-):
-    """Per-particle sums of the stress driver's pair forces (serial; for tests).
-
-    Each unordered pair (i < j) adds ``f_ij`` to ``force[i]`` and ``-f_ij`` to
-    ``force[j]``; frozen particles get no force (as in the integrator), so
-    ``force`` equals ``state.force`` of the integrator to round-off when no
-    body force acts.
-    """
-    n = pos.shape[0]
-    force[:, :] = 0.0
-    for i in range(n):
-        for kk in range(start[i], start[i + 1]):
-            j = idx[kk]
-            if j <= i or (frozen[i] != 0 and frozen[j] != 0):
-                continue
-            q = pair_force_parts(
-                i,
-                j,
-                pos,
-                vel_pred,
-                d,
-                P,
-                inv_d,
-                inv_sqrt_d,
-                tag,
-                L,
-                dim,
-                le_offset,
-                le_dv,
-                h2,
-                inv_h,
-                f0,
-                a,
-                b,
-                sig_par,
-                sig_perp,
-                key,
-                noise_kind,
-            )
-            inside, r, f = q
-            if not inside:
-                continue
-            ft = (f[0] + f[3] + f[6], f[1] + f[4] + f[7], f[2] + f[5] + f[8])
-            for al in range(3):
-                if frozen[i] == 0:
-                    force[i, al] += ft[al]
-                if frozen[j] == 0:
-                    force[j, al] -= ft[al]
-
-
-# -- Python side ----------------------------------------------------------------
 @njit(cache=True)
 def build_half_list(start, idx):
     """CSR half list: the neighbours ``j > i`` of each row of a full list."""
@@ -1256,6 +802,7 @@ def build_half_list(start, idx):
     return hstart, hidx
 
 
+# -- Python side ----------------------------------------------------------------
 _HALF_LISTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -1376,9 +923,9 @@ def _pair_virial_pass(
     """Add the pair virial per bin and part to ``out`` in a pass of its own."""
     st = sim.state
     start, idx = half_neighbor_list(sim.nlist)
-    args = sim.pair_force_args()
-    if not random:  # (h2, inv_h, f0, a, b, sig_par, sig_perp, key, kind)
-        args = (*args[:5], 0.0, 0.0, *args[7:])
+    pp = sim.pair_params()
+    if not random:
+        pp = pp.without_noise()
     if grid.n_bins == 1 and not force_clipping:
         acc = np.zeros((st.n, 27))
         one_bin_pair_virial_rows(
@@ -1396,7 +943,7 @@ def _pair_virial_pass(
             st.dim,
             sim.le_offset,
             sim.le_dv,
-            *args,
+            pp,
             grid.exact_box,
             grid.lo,
             grid.hi,
@@ -1419,7 +966,7 @@ def _pair_virial_pass(
             st.dim,
             sim.le_offset,
             sim.le_dv,
-            *args,
+            pp,
             grid.lo,
             grid.width,
             grid.nb,
@@ -1542,7 +1089,7 @@ def global_virial_stress(
         st.dim,
         sim.le_offset,
         sim.le_dv,
-        *sim.pair_force_args(),
+        sim.pair_params(),
         out,
     )
     dim = st.dim

@@ -33,6 +33,7 @@ from ..integrate.verlet import final_kick, kick_drift
 from ..neighbors.verlet import NeighborList
 from ..physics.fluid import SDPDFluid
 from ..physics.sdpd import compute_density, compute_sdpd_forces
+from ..physics.sdpd_pair import PairParams
 from ..rng import STREAM_SDPD, step_key
 from .state import PER_PARTICLE, State
 
@@ -234,24 +235,26 @@ class Simulation:
                 "the flow (keep Mach = U/c below 0.1)"
             )
 
-    def pair_force_args(self) -> tuple:
-        """Kernel scalars of the pair force for the current step (shared with
-        the stress drivers, so that they evaluate exactly the same forces)."""
+    def pair_params(self) -> PairParams:
+        """``PairParams`` of the pair force for the current step: the one
+        record the force pass and the stress drivers read, so that they
+        evaluate exactly the same forces (noise amplitudes physics.md 4.2)."""
         fl = self.fluid
         kT = fl.kT
-        sig_par = math.sqrt(2.0 * kT * (fl.a + fl.b) / self.dt)
-        sig_perp = math.sqrt(2.0 * kT * fl.a / self.dt)
-        key = np.uint64(step_key(self.seed, STREAM_SDPD, self.state.step))
-        return (
-            fl.h * fl.h,
-            1.0 / fl.h,
-            self._f0,
-            fl.a,
-            fl.b,
-            sig_par,
-            sig_perp,
-            key,
-            fl.noise_kind,
+        a, b = float(fl.a), float(fl.b)
+        f0 = float(self._f0)
+        return PairParams(
+            h2=float(fl.h * fl.h),
+            inv_h=float(1.0 / fl.h),
+            f0=f0,
+            sqrt_f0=math.sqrt(f0),
+            a=a,
+            b=b,
+            c_par=a + b,
+            sig_par=math.sqrt(2.0 * kT * (a + b) / self.dt),
+            sig_perp=math.sqrt(2.0 * kT * a / self.dt),
+            key=np.uint64(step_key(self.seed, STREAM_SDPD, self.state.step)),
+            noise_kind=int(fl.noise_kind),
         )
 
     def compute_forces(self, predictor: bool = False) -> None:
@@ -290,7 +293,7 @@ class Simulation:
             st.dim,
             self.le_offset,
             self.le_dv,
-            *self.pair_force_args(),
+            self.pair_params(),
             st.force,
             want,
             self.pair_virial if want else self._no_virial,
