@@ -11,6 +11,24 @@ standard error of the mean of ``n`` correlated samples is
     \\mathrm{sem} = \\sqrt{\\frac{g\\,\\mathrm{Var}(A)}{n}},
     \\qquad n_\\mathrm{eff} = n / g .
 
+On short or slowly decorrelating series this estimate is optimistic: the
+sample autocorrelation is biased low by the subtracted mean, pymbar stops
+summing it at its first zero crossing, and a slow component of small amplitude
+is cut off there. ``mean_with_error(method=...)`` therefore offers two more
+estimators of the same ``sem`` (the mean is the same for all):
+
+* ``"blocks"``: Flyvbjerg-Petersen blocking (Flyvbjerg & Petersen 1989,
+  J. Chem. Phys. 91, 461), ``block_sem``;
+* ``"conservative"``: the largest of the pymbar estimate (with the bias of the
+  sample variance, ``1 - g/n``, removed), the autocorrelation summed over
+  Sokal's automatic window with the bias of the subtracted mean removed
+  (``windowed_sem``) and the block estimate. Never smaller than pymbar's.
+
+Their coverage (how often the 1-sigma interval holds the true mean) over
+AR(1) and two-time-scale series is measured in docs/validation.md, "Error
+bars: coverage of the estimators" (``tests/unit/test_error_coverage.py``).
+For every method ``g = n sem^2 / Var`` and ``n_eff = n / g``.
+
 Errors of quantities derived from two independent runs (e.g. a Trouton ratio
 of an extension run over a shear run) are propagated to first order
 (``ratio_of``).
@@ -108,6 +126,96 @@ def detect_equilibration(a: np.ndarray, nskip: int = 1) -> tuple[int, float, flo
     return int(t0), float(max(g, 1.0)), float(n_eff)
 
 
+#: error estimators of :func:`mean_with_error` (``method=``)
+METHODS = ("pymbar", "blocks", "conservative")
+
+
+def block_sem(a: np.ndarray, min_blocks: int = 8) -> float:
+    """Standard error of the mean by Flyvbjerg-Petersen blocking.
+
+    The series is averaged into blocks of 1, 2, 4, ... samples (an odd last
+    sample is dropped at each halving); at a level of ``m`` blocks
+    ``sem^2 = Var(block means) / m``. The estimates rise with the block size
+    until the blocks are longer than the correlations and then stay on a
+    plateau, within their relative error ``1/sqrt(2 (m - 1))``. Returned is
+    the largest estimate over the levels with at least ``min_blocks`` blocks:
+    the plateau taken from its upper side, which also keeps a slow component
+    that only the largest blocks resolve.
+
+    Args:
+        a: 1D series of samples (equally spaced).
+        min_blocks: fewest blocks a level may have to count (the unblocked
+            series always counts).
+    """
+    y = np.asarray(a, dtype=np.float64).ravel()
+    n = y.shape[0]
+    if n < 2:
+        return float("nan")
+    best = float(y.var(ddof=1)) / n
+    while True:
+        if y.shape[0] % 2:
+            y = y[:-1]
+        y = 0.5 * (y[0::2] + y[1::2])
+        m = y.shape[0]
+        if m < max(min_blocks, 2):
+            break
+        best = max(best, float(y.var(ddof=1)) / m)
+    return math.sqrt(best)
+
+
+def windowed_sem(a: np.ndarray, c: float = 5.0) -> float:
+    """Standard error of the mean from the autocovariance over Sokal's window.
+
+    ``sem^2 = [C_0 + 2 sum_{t=1}^{W} C_t] / (n - 1 - 2W + W(W+1)/n)`` with
+    ``C_t = (1/n) sum_i (a_i - abar)(a_{i+t} - abar)`` and the window ``W``
+    the smallest lag with ``W >= c tau_int(W)`` (Sokal's automatic window:
+    A. D. Sokal, "Monte Carlo methods in statistical mechanics: foundations
+    and new algorithms", 1997). The denominator removes, to
+    first order, the bias of the subtracted sample mean (each ``C_t`` is low by
+    ``(1 - t/n) sem^2``), which dominates on short series. When no window
+    shorter than half the series exists the correlations are not resolved and
+    the sample standard deviation is returned (``n_eff = 1``).
+    """
+    x = np.asarray(a, dtype=np.float64).ravel()
+    n = x.shape[0]
+    if n < 2:
+        return float("nan")
+    d = x - x.mean()
+    c0 = float(d @ d) / n
+    if n < 4 or not c0 > 0:
+        return math.sqrt(float(x.var(ddof=1)) / n)
+    f = np.fft.rfft(d, 2 * n)
+    acov = np.fft.irfft(f * np.conj(f), 2 * n)[:n] / n
+    tau = 0.5 + np.cumsum(acov[1:]) / c0  # tau[W - 1] = tau_int(W)
+    lags = np.arange(1, n)
+    ok = lags >= c * tau
+    W = int(lags[np.argmax(ok)]) if ok.any() else n
+    if n <= 2 * W:
+        return math.sqrt(float(x.var(ddof=1)))
+    s = c0 + 2.0 * float(acov[1 : W + 1].sum())
+    den = n - 1.0 - 2.0 * W + W * (W + 1.0) / n
+    return math.sqrt(max(s, 0.0) / den)
+
+
+def _sem_of(x: np.ndarray, var: float, method: str) -> tuple[float, float]:
+    """``(sem, g)`` of ``x`` by ``method``, ``g = n sem^2 / var``."""
+    n = x.shape[0]
+    if method == "blocks" and var > 0:
+        s2 = block_sem(x) ** 2
+    else:
+        g = statistical_inefficiency(x)
+        if method == "pymbar" or not var > 0:
+            return math.sqrt(g * var / n), g
+        # pymbar with the bias of the sample variance, E[s^2] = Var (n-g)/(n-1),
+        # removed; then the largest of it, the windowed and the block estimate,
+        # at most the sample variance itself (n_eff >= 1)
+        p2 = g * var / n
+        pc2 = p2 * (n - 1.0) / (n - g) if n > g + 1.0 else var
+        s2 = max(p2, min(var, max(pc2, windowed_sem(x) ** 2, block_sem(x) ** 2)))
+    g = max(1.0, n * s2 / var)
+    return math.sqrt(g * var / n), g
+
+
 def mean_with_error(
     a: np.ndarray,
     equilibrate: bool = True,
@@ -115,6 +223,7 @@ def mean_with_error(
     nskip: int = 1,
     max_discard: float = 0.5,
     min_n_eff: float = 10.0,
+    method: str = "pymbar",
 ) -> MeanWithError:
     """Mean and standard error of a correlated time series.
 
@@ -130,6 +239,12 @@ def mean_with_error(
             bar is meaningless; the cap keeps at least ``1 - max_discard``.
         min_n_eff: warn (``RuntimeWarning``) when fewer effectively
             uncorrelated samples remain: the error bar is then unreliable.
+        method: the error estimator, one of :data:`METHODS`: ``"pymbar"``
+            (pymbar's statistical inefficiency), ``"blocks"``
+            (:func:`block_sem`) or ``"conservative"`` (the largest of the
+            bias-corrected pymbar, :func:`windowed_sem` and :func:`block_sem`
+            estimates). The equilibration detection, ``t0`` and the mean do
+            not depend on it.
 
     Returns:
         ``MeanWithError`` with ``sem = sqrt(g Var/n)`` over ``a[t0:]``.
@@ -137,6 +252,8 @@ def mean_with_error(
     a = np.asarray(a, dtype=np.float64).ravel()
     if a.shape[0] == 0:
         raise ConfigError("series", "empty", "at least one sample")
+    if method not in METHODS:
+        raise ConfigError("method", method, " or ".join(repr(m) for m in METHODS))
     if t0 is None:
         t0 = 0
         if equilibrate:
@@ -145,8 +262,8 @@ def mean_with_error(
         raise ConfigError("t0", t0, f"0 <= t0 < {a.shape[0]}")
     x = a[t0:]
     n = x.shape[0]
-    g = statistical_inefficiency(x)
     var = float(x.var(ddof=1)) if n > 1 else float("nan")
+    sem, g = _sem_of(x, var, method) if n > 1 else (float("nan"), 1.0)
     if n / g < min_n_eff and var > 0:
         warnings.warn(
             f"mean_with_error: only {n / g:.1f} effectively uncorrelated samples "
@@ -156,7 +273,7 @@ def mean_with_error(
         )
     return MeanWithError(
         float(x.mean()),
-        math.sqrt(g * var / n) if n > 1 else float("nan"),
+        sem,
         g,
         n / g,
         int(t0),
