@@ -10,15 +10,15 @@ from .flow.fields import (
     uniaxial_extension,
 )
 from .flow.imposition import VelocityImposition
-from .flow.lees_edwards import LeesEdwardsSimulation
 from .flow.walls import Wall, freeze_walls
 from .geometry.box import Box
 from .geometry.lattice import lattice_positions, maxwell_boltzmann
 from .measure.stress import StressSampler
 from .physics.fluid import SDPDFluid
 from .polymers import FENEBonds, build_melt, build_solution
+from .simulation.lees_edwards import LeesEdwardsSimulation
 from .simulation.simulation import Simulation
-from .simulation.state import State
+from .state import State
 
 __version__ = "0.1.0"
 

@@ -1,6 +1,6 @@
 """FENE chains in an SDPD fluid: the bond force operation and system builders.
 
-Issue 6, physics.md section 9. Chains of ``N`` SDPD particles are linked by
+docs/theory.md section 9. Chains of ``N`` SDPD particles are linked by
 FENE bonds (``U = -1/2 k lambda^2 ln[1 - (r/lambda)^2]``); bonded pairs keep
 their SDPD pair forces (nothing is excluded). Defaults ``k = 25 kT/lambda^2``,
 ``lambda_max = 1.5 h``.
@@ -27,7 +27,7 @@ from .geometry.box import Box
 from .geometry.chains import chain_bonds, place_chains
 from .geometry.lattice import lattice_positions, maxwell_boltzmann
 from .physics.bonds import BONDS_OK, add_fene_forces, fene_pair_forces
-from .simulation.state import State
+from .state import State
 
 #: typeid of solvent and chain particles
 TYPE_SOLVENT = 0
@@ -35,9 +35,26 @@ TYPE_CHAIN = 1
 
 
 def default_fene_parameters(h: float, kT: float) -> tuple[float, float]:
-    """``(k, lambda_max) = (25 kT/lambda^2, 1.5 h)`` (physics.md 9)."""
+    """``(k, lambda_max) = (25 kT/lambda^2, 1.5 h)`` (docs/theory.md section 9)."""
     lam = 1.5 * h
     return 25.0 * kT / lam**2, lam
+
+
+def fene_parameters(
+    h: float, kT: float, k: float | None = None, lambda_max: float | None = None
+) -> tuple[float, float]:
+    """``(k, lambda_max)`` with the defaults filled in: ``lambda_max = 1.5 h``,
+    ``k = 25 kT / lambda_max^2`` (of the given or default ``lambda_max``)."""
+    _, lam0 = default_fene_parameters(h, kT)
+    lam = lam0 if lambda_max is None else float(lambda_max)
+    kk = 25.0 * kT / lam**2 if k is None else float(k)
+    return kk, lam
+
+
+def chain_count(n_particles: int, N: int, phi_p: float) -> int:
+    """Chains of ``N`` beads: a melt (``phi_p = 1``) has ``n // N``, a solution
+    ``round(phi_p n / N)`` (the one place both the checks and the build use)."""
+    return int(n_particles // N if phi_p == 1.0 else round(phi_p * n_particles / N))
 
 
 class FENEBonds:
@@ -186,9 +203,7 @@ def place_on_state(
     ``FENEBonds`` links consecutive beads (defaults ``k = 25 kT/lambda^2``,
     ``lambda_max = 1.5 h``; ``lambda_max`` must exceed ``1.01 dx``).
     """
-    _, lam0 = default_fene_parameters(h, kT)
-    lam = lam0 if lambda_max is None else float(lambda_max)
-    kk = 25.0 * kT / lam**2 if k is None else float(k)
+    kk, lam = fene_parameters(h, kT, k, lambda_max)
     if lam <= 1.01 * dx:
         raise ConfigError("lambda_max", lam, f"a maximum bond length > dx = {dx:g}")
     chains = place_chains(st.pos, st.box, N_chain, n_chains, seed)

@@ -148,10 +148,10 @@ def shear_measurement(
     """
     import time
 
-    from vrheo.flow.lees_edwards import LeesEdwardsSimulation
     from vrheo.measure.rheology import normal_stress_differences, shear_viscosity
     from vrheo.measure.stress import PART_BONDED, PART_NAMES, StressSampler
     from vrheo.polymers import build_melt, build_solution
+    from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
     box = vr.Box((edge, edge))
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)

@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 import vrheo as vr
-from vrheo.flow.lees_edwards import LeesEdwardsSimulation
 from vrheo.flow.poiseuille import ReversePoiseuilleForce, reverse_poiseuille_profile
 from vrheo.measure.profiles import SlabProfile
 from vrheo.measure.rheology import (
@@ -32,6 +31,7 @@ from vrheo.measure.rheology import (
 from vrheo.measure.statistics import MeanWithError, agree_within, mean_with_error
 from vrheo.measure.stress import PART_KINETIC, StressSampler
 from vrheo.measure.thermo import kinetic_temperature
+from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
 ETA = 3.0
 RESULTS: dict[str, object] = {}

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import vrheo as vr
-from vrheo.flow.lees_edwards import LeesEdwardsSimulation
 from vrheo.neighbors.brute_force import brute_force_pairs
+from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
 
 def _le_sim(gamma_dot, edges=(3.2, 3.2), seed=1, add_profile=True, kT=1.0):

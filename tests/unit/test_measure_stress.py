@@ -8,7 +8,6 @@ from numba import njit
 
 import vrheo as vr
 from tests.conftest import make_fluid_sim
-from vrheo.flow.lees_edwards import LeesEdwardsSimulation
 from vrheo.measure.stress import (
     N_PARTS,
     PART_BONDED,
@@ -28,6 +27,7 @@ from vrheo.physics.sdpd_pair import (
     pair_separation,
     sdpd_pair,
 )
+from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
 
 @njit

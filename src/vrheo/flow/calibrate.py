@@ -12,7 +12,7 @@ Two experiments choose the imposition period ``N_u`` and the width ``l_bc``:
                          {\\sum_i |\\bar{\\mathbf v}(\\mathbf r_i)|^2},
              \\quad \\mathbf r_i = \\mathbf r_i(t)
 
-   which equals the seed's ``<|v|>/|v|_0`` (physics.md 11.13) for a profile
+   which equals the seed's ``<|v|>/|v|_0`` (docs/theory.md section 11.13) for a profile
    that decays in shape, without the thermal bias of ``<|v|>`` (the thermal
    part averages out, noise ~ ``sqrt(kT/m) / (|v_bar|_rms sqrt(N))``).
    :meth:`DecayResult.update_period` returns the largest ``N_u`` (steps) for
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,9 +39,14 @@ from ..errors import ConfigError
 from ..rng import STREAM_VELOCITY_RESET, particle_gaussians
 from .fields import CallableField, VelocityField, as_field
 
+if TYPE_CHECKING:
+    from ..operations import SimulationView
+    from .metrics import FlowFieldSampler
+
 
 def reverse_poiseuille(v_max: float, L_y: float, dim: int = 2) -> CallableField:
-    """Reverse Poiseuille profile ``v_x(y)`` of period ``L_y`` (physics.md 10).
+    """Reverse Poiseuille profile ``v_x(y)`` of period ``L_y``
+    (docs/theory.md section 10).
 
     ``v_x = 4 v_max s (1 - s)`` with ``s = y/(L_y/2)`` on ``[0, L_y/2)`` and the
     opposite profile on ``[L_y/2, L_y)``; maximum ``v_max`` [length/time].
@@ -99,7 +105,7 @@ def _projection(field: VelocityField, pos, vel, rows, dim) -> float:
 
 
 def velocity_decay(
-    sim: object,
+    sim: SimulationView,
     field: object,
     n_steps: int,
     sample_every: int = 1,
@@ -117,11 +123,11 @@ def velocity_decay(
         kT: temperature of the peculiar velocities at release (default the
             fluid's). seed: seed of that draw (default the simulation's).
     """
-    st = sim.state  # type: ignore[attr-defined]
+    st = sim.state
     dim = st.dim
     fld = as_field(field, dim)
-    kT = sim.fluid.kT if kT is None else float(kT)  # type: ignore[attr-defined]
-    seed = sim.seed if seed is None else int(seed)  # type: ignore[attr-defined]
+    kT = sim.fluid.kT if kT is None else float(kT)
+    seed = sim.seed if seed is None else int(seed)
     if not (isinstance(sample_every, int | np.integer) and sample_every >= 1):
         raise ConfigError("sample_every", sample_every, "an integer >= 1")
     rows = np.flatnonzero(st.frozen == 0)
@@ -129,23 +135,23 @@ def velocity_decay(
     st.vel[rows, :dim] = (
         fld(st.pos[rows])[:, :dim] + xi * np.sqrt(kT / st.mass[rows])[:, None]
     )
-    sim.invalidate_forces()  # type: ignore[attr-defined]
+    sim.invalidate_forces()
     steps, ratio = [0], [_projection(fld, st.pos, st.vel, rows, dim)]
     done = 0
     while done < n_steps:
         k = min(sample_every, n_steps - done)
-        sim.run(k)  # type: ignore[attr-defined]
+        sim.run(k)
         done += k
         rows = np.flatnonzero(st.frozen == 0)  # rows may have been re-sorted
         steps.append(done)
         ratio.append(_projection(fld, st.pos, st.vel, rows, dim))
     steps_a = np.asarray(steps, dtype=np.int64)
     r = np.asarray(ratio) / ratio[0]
-    return DecayResult(steps_a, steps_a * sim.dt, r)  # type: ignore[attr-defined]
+    return DecayResult(steps_a, steps_a * sim.dt, r)
 
 
 def bc_velocity_check(
-    sampler: object, threshold: float = 0.95, min_speed_fraction: float = 0.25
+    sampler: FlowFieldSampler, threshold: float = 0.95, min_speed_fraction: float = 0.25
 ) -> dict[str, float]:
     """The criterion ``<|v|> > threshold |v_bar|`` on a sampler's bins.
 
@@ -160,9 +166,9 @@ def bc_velocity_check(
         bins), ``min_bin_ratio``, ``fraction_ok`` (bins with ratio >=
         threshold), ``passed`` (1.0 if ``ratio >= threshold`` else 0.0).
     """
-    v = sampler.mean_velocity(flat=True)  # type: ignore[attr-defined]
-    vt = sampler.target_velocity(flat=True)  # type: ignore[attr-defined]
-    n = sampler.count  # type: ignore[attr-defined]
+    v = sampler.mean_velocity(flat=True)
+    vt = sampler.target_velocity(flat=True)
+    n = sampler.count
     ok = n > 0
     num = float(np.sum(n[ok, None] * v[ok] * vt[ok]))
     den = float(np.sum(n[ok, None] * vt[ok] * vt[ok]))

@@ -1,6 +1,6 @@
 """Core / boundary-condition / buffer decomposition of a periodic box.
 
-physics.md section 8 (seed sec. III.A). Per axis the periodic domain is
+docs/theory.md section 8 (seed sec. III.A). Per axis the periodic domain is
 ``[0, L_tot)`` with ``L_tot = l + 2 l_bc + 2 l_0``:
 
 * core ``Omega``: ``[l_0 + l_bc, l_0 + l_bc + l]`` on every axis (rheology is
@@ -19,6 +19,8 @@ whenever it is needed (particles move freely between regions).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -26,6 +28,11 @@ from numba import njit
 from ..errors import ConfigError
 from ..geometry.box import Box
 from ..geometry.lattice import lattice_positions, maxwell_boltzmann
+from ..state import State
+
+if TYPE_CHECKING:
+    from ..physics.fluid import SDPDFluid
+    from .fields import VelocityField
 
 REGION_CORE = 0
 REGION_BC = 1
@@ -76,6 +83,14 @@ def _per_axis(value: object, dim: int, key: str, allow_zero: bool) -> np.ndarray
     return arr
 
 
+def box_lengths(l, l_bc, l_0) -> np.ndarray:
+    """Box edges ``l + 2 l_bc + 2 l_0`` of the boundary-condition box
+    (core, shell on both sides, buffer on both sides; docs/theory.md section 8)."""
+    return (
+        np.asarray(l, dtype=np.float64) + 2.0 * np.asarray(l_bc) + 2.0 * np.asarray(l_0)
+    )
+
+
 class FlowDomain:
     """Geometry of the arbitrary-flow boundary condition.
 
@@ -103,7 +118,7 @@ class FlowDomain:
         self.l = _per_axis(l, dim, "l", allow_zero=False)
         self.l_bc = _per_axis(l_bc, dim, "l_bc", allow_zero=False)
         self.l_0 = _per_axis(l_0, dim, "l_0", allow_zero=True)
-        self.lengths = self.l + 2.0 * self.l_bc + 2.0 * self.l_0
+        self.lengths = box_lengths(self.l, self.l_bc, self.l_0)
         self.box = Box(tuple(self.lengths))
         self.core_lo = np.zeros(3)
         self.core_hi = np.ones(3)
@@ -201,13 +216,13 @@ class FlowDomain:
     # -- filling -----------------------------------------------------------------
     def build(
         self,
-        fluid: object,
+        fluid: SDPDFluid,
         seed: int,
         kT: float | None = None,
         lattice: str | None = None,
-        field: object | None = None,
+        field: VelocityField | Callable[[np.ndarray], np.ndarray] | None = None,
         flow_init: str = "bc",
-    ) -> object:
+    ) -> State:
         """A filled ``vrheo.State``: lattice, mass ``rho0 V/N``, MB velocities.
 
         Args:
@@ -220,16 +235,16 @@ class FlowDomain:
             flow_init: ``"bc"`` (Omega_bc only), ``"inner"`` (core and
                 Omega_bc: the core starts at its steady target) or ``"all"``.
         """
-        fdim = fluid.dim  # type: ignore[attr-defined]
+        fdim = fluid.dim
         if fdim != self.dim:
             raise ConfigError("fluid.dim", fdim, f"the domain dimension {self.dim}")
         if flow_init not in ("bc", "inner", "all"):
             raise ConfigError("flow_init", flow_init, "'bc', 'inner' or 'all'")
         pos = lattice_positions(self.box, self.dx, lattice)
         n = pos.shape[0]
-        rho0 = fluid.rho0  # type: ignore[attr-defined]
+        rho0 = fluid.rho0
         mass = rho0 * self.box.volume / n
-        kT = fluid.kT if kT is None else float(kT)  # type: ignore[attr-defined]
+        kT = fluid.kT if kT is None else float(kT)
         vel = maxwell_boltzmann(n, self.dim, kT, mass, seed)
         if field is not None:
             region = self.classify(pos)
@@ -239,11 +254,8 @@ class FlowDomain:
                 sel = region != REGION_BUFFER
             else:
                 sel = np.ones(n, dtype=bool)
-            vbar = np.asarray(field(pos[sel]))  # type: ignore[operator]
+            vbar = np.asarray(field(pos[sel]))
             vel[sel, : self.dim] += vbar[:, : self.dim]
-        # State lives in the simulation layer, above flow: imported here, at
-        # call time only, so that importing vrheo.flow stays layer-clean
-        from ..simulation.state import State
 
         return State(self.box, pos, vel, mass=mass)
 

@@ -1,6 +1,6 @@
 """Target velocity fields ``v_bar(x)`` of the arbitrary-flow boundary condition.
 
-physics.md section 8. A field is an object with ``dim`` and
+docs/theory.md section 8. A field is an object with ``dim`` and
 ``__call__(x) -> v`` taking positions ``x`` as an ``(N, 3)`` (or ``(N, D)``)
 float array [length] and returning ``(N, 3)`` velocities [length/time]
 (third column zero in 2D), the layout of every ``State`` array.
@@ -11,7 +11,7 @@ Four kinds of field:
   gradient ``L_ab = d v_bar_a / d x_b`` (the Bird et al. 1987 family, seed
   eq. 10 read as the gradient tensor). Presets :func:`simple_shear`,
   :func:`planar_extension`, :func:`uniaxial_extension` and :func:`mixed_flow`
-  build exactly the ``L`` of physics.md 8::
+  build exactly the ``L`` of docs/theory.md section 8::
 
       L_3D = [[eps,      gamma_x,            0             ],
               [gamma_y, -eps (1 + q) / 2,    0             ],
@@ -34,11 +34,15 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    from .domain import FlowDomain
 
 #: default relative tolerance of the divergence check: |div v| / |grad v|
 DIVERGENCE_TOL = 1e-3
@@ -103,7 +107,7 @@ class VelocityField:
 
 
 class LinearFlow(VelocityField):
-    """Homogeneous flow ``v_bar(x) = v_c + L (x - x_c)`` (physics.md 8).
+    """Homogeneous flow ``v_bar(x) = v_c + L (x - x_c)`` (docs/theory.md section 8).
 
     Args:
         L: velocity gradient ``L_ab = d v_bar_a / d x_b`` [1/time], a (D, D) or
@@ -184,7 +188,7 @@ def flow_gradient(
     q: float | None = None,
     dim: int = 2,
 ) -> np.ndarray:
-    """The (D, D) velocity gradient of the flow family of physics.md 8.
+    """The (D, D) velocity gradient of the flow family of docs/theory.md section 8.
 
     ``L_3D = [[eps, gamma_x, 0], [gamma_y, -eps(1+q)/2, 0], [0, 0, -eps(1-q)/2]]``;
     in 2D ``L = [[eps, gamma_x], [gamma_y, -eps]]`` and ``q`` must be 1 (or None:
@@ -209,6 +213,76 @@ def flow_gradient(
             [0.0, 0.0, -0.5 * eps_dot * (1.0 - q)],
         ]
     )
+
+
+def preset_gradient(
+    preset: str,
+    dim: int,
+    gamma_dot: float = 0.0,
+    epsilon_dot: float = 0.0,
+    q: float = 1.0,
+    gamma_dot_x: float = 0.0,
+    gamma_dot_y: float = 0.0,
+    L: object = None,
+) -> np.ndarray:
+    """The (D, D) imposed velocity gradient of an experiment's flow.
+
+    The one place that maps a preset and its rates to ``L`` (docs/theory.md
+    section 8): ``simple_shear`` has only ``L_xy = gamma_dot``; the extension
+    presets and ``mixed`` are members of :func:`flow_gradient` (planar:
+    ``q = 1``, uniaxial: ``q = 0``, in 2D always ``q = 1``; ``mixed`` adds
+    ``L_xy = gamma_dot_x``, ``L_yx = gamma_dot_y``); an explicit ``L`` is
+    returned as given; ``none`` is zero.
+    """
+    if L is not None:
+        return np.asarray(L, dtype=np.float64)
+    if preset == "simple_shear":
+        out = np.zeros((dim, dim))
+        out[0, 1] = gamma_dot
+        return out
+    if preset in ("planar_extension", "uniaxial_extension", "mixed"):
+        qq = 1.0 if (dim == 2 or preset == "planar_extension") else q
+        if preset == "uniaxial_extension":
+            qq = 0.0
+        mixed = preset == "mixed"
+        return flow_gradient(
+            epsilon_dot,
+            gamma_dot_x if mixed else 0.0,
+            gamma_dot_y if mixed else 0.0,
+            qq if dim == 3 else None,
+            dim,
+        )
+    return np.zeros((dim, dim))
+
+
+def max_linear_speed(
+    L: np.ndarray, box_lengths: np.ndarray, inner_lengths: np.ndarray, x_c
+) -> float:
+    """Largest ``|L (x - x_c)|`` over the corners of the imposed region.
+
+    The imposed region (core and shell, edges ``inner_lengths``) is centred
+    in the box of edges ``box_lengths``; a linear field is largest at one of
+    its corners. This speed enters the time-step limits and Re, Ma, Pe.
+    """
+    L = np.asarray(L, dtype=np.float64)
+    if not np.any(L):
+        return 0.0
+    D = L.shape[0]
+    half = 0.5 * np.asarray(inner_lengths, dtype=np.float64)
+    mid = 0.5 * np.asarray(box_lengths, dtype=np.float64)
+    xc = np.asarray(x_c, dtype=np.float64)
+    best = 0.0
+    for corner in np.ndindex(*(2,) * D):
+        x = mid + half * (2 * np.asarray(corner) - 1)
+        best = max(best, float(np.linalg.norm(L @ (x - xc))))
+    return best
+
+
+def max_nodal_speed(values: np.ndarray, grow: float = 1.0) -> float:
+    """Largest speed of gridded or nodal velocities ``(..., D)``, times ``grow``
+    (nodal velocities given on the core are extrapolated over the shell)."""
+    v = np.asarray(values, dtype=np.float64)
+    return float(np.sqrt((v**2).sum(axis=-1)).max()) * grow
 
 
 def simple_shear(
@@ -263,7 +337,7 @@ def interpolate_multilinear(pos, origin, spacing, shape, values, dim, out):
         out: (N, 3) output.
 
     Per axis ``zeta = (x - x_i)/dx`` in the cell ``i = clamp(floor(.), 0, n-2)``,
-    ``psi_1 = 1 - zeta``, ``psi_2 = zeta`` (physics.md 8); outside the grid
+    ``psi_1 = 1 - zeta``, ``psi_2 = zeta`` (docs/theory.md section 8); outside the grid
     the edge cell is extrapolated linearly (``zeta`` not clipped), so a linear
     field is reproduced exactly everywhere.
     """
@@ -393,7 +467,8 @@ class GridField(VelocityField):
 class NodalField(GridField):
     """Corner nodal velocities, bilinear (2D) / trilinear (3D) interpolation.
 
-    Node convention (physics.md 8): per axis the two nodes are at ``alpha_1 <
+    Node convention (docs/theory.md section 8): per axis the two nodes are at
+    ``alpha_1 <
     alpha_2`` and ``zeta = (alpha - alpha_1)/(alpha_2 - alpha_1)``,
     ``psi_1 = 1 - zeta``, ``psi_2 = zeta``,
     ``v_bar = sum_{a,b(,c)} psi_ax psi_by (psi_cz) v_ab(c)``.
@@ -446,22 +521,24 @@ class NodalField(GridField):
     def from_field(
         cls,
         field: Callable[[np.ndarray], np.ndarray],
-        domain: object,
+        domain: FlowDomain,
         nodes: str = "outer",
     ) -> NodalField:
         """Nodal values = ``field`` at the nodes of a ``FlowDomain`` convention."""
         lo, hi = node_bounds(domain, nodes)
-        dim = domain.dim  # type: ignore[attr-defined]
+        dim = domain.dim
         g = GridField.sample(field, lo, hi, (2,) * dim)
         return cls(g.node_values, lo[:dim], hi[:dim])
 
 
-def node_bounds(domain: object, nodes: str = "outer") -> tuple[np.ndarray, np.ndarray]:
+def node_bounds(
+    domain: FlowDomain, nodes: str = "outer"
+) -> tuple[np.ndarray, np.ndarray]:
     """``(alpha_1, alpha_2)`` per axis of the NodalField conventions, (3,) each."""
     if nodes == "outer":
-        return domain.bc_lo.copy(), domain.bc_hi.copy()  # type: ignore[attr-defined]
+        return domain.bc_lo.copy(), domain.bc_hi.copy()
     if nodes == "core":
-        return domain.core_lo.copy(), domain.core_hi.copy()  # type: ignore[attr-defined]
+        return domain.core_lo.copy(), domain.core_hi.copy()
     raise ConfigError("nodes", nodes, "'outer' (corners of Omega_bc) or 'core'")
 
 

@@ -1,6 +1,6 @@
 """Velocity imposition in Omega_bc and the optional buffer thermostat.
 
-physics.md section 8. Every ``N_u`` steps (``period``), each mobile particle
+docs/theory.md section 8. Every ``N_u`` steps (``period``), each mobile particle
 ``i`` currently in Omega_bc gets
 
 .. math::
@@ -46,6 +46,7 @@ single buffer particle are left alone. It is a local Andersen-type
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -54,6 +55,10 @@ from ..errors import ConfigError
 from ..rng import STREAM_THERMOSTAT, STREAM_VELOCITY_RESET, particle_gaussians
 from .domain import REGION_BC, REGION_BUFFER, FlowDomain, classify_regions
 from .fields import VelocityField, as_field, check_divergence
+
+if TYPE_CHECKING:
+    from ..operations import SimulationView
+    from ..state import State
 
 
 @njit(cache=True)
@@ -136,6 +141,9 @@ class VelocityImposition:
         last_counts: (N_core, N_bc, N_0) at the last call.
     """
 
+    #: resets the shell's velocities for the next step
+    category = "updater"
+
     def __init__(
         self,
         field: object,
@@ -185,9 +193,9 @@ class VelocityImposition:
         self._cell: np.ndarray | None = None
         self._ncell: np.ndarray | None = None
 
-    def attach(self, sim: object) -> None:
+    def attach(self, sim: SimulationView) -> None:
         """Take kT, seed and cell size from the simulation (called by ``sim.add``)."""
-        st = sim.state  # type: ignore[attr-defined]
+        st = sim.state
         if st.dim != self.domain.dim:
             raise ConfigError("domain.dim", self.domain.dim, f"the state's {st.dim}")
         if not np.allclose(st.box.lengths, self.domain.box.lengths):
@@ -195,16 +203,16 @@ class VelocityImposition:
                 "domain.box", self.domain.box.lengths, f"the state's {st.box.lengths}"
             )
         if self.kT is None:
-            self.kT = float(sim.fluid.kT)  # type: ignore[attr-defined]
+            self.kT = float(sim.fluid.kT)
         if self.seed is None:
-            self.seed = int(sim.seed)  # type: ignore[attr-defined]
-        size = sim.fluid.h if self.cell_size is None else self.cell_size  # type: ignore[attr-defined]
+            self.seed = int(sim.seed)
+        size = sim.fluid.h if self.cell_size is None else self.cell_size
         self._cell, self._ncell = _cell_grid(self.domain.lengths, st.dim, size)
 
     # -- the operation -----------------------------------------------------------
-    def classify(self, state: object) -> np.ndarray:
+    def classify(self, state: State) -> np.ndarray:
         """Region codes of the current positions (also stored in ``last_counts``)."""
-        pos = state.pos  # type: ignore[attr-defined]
+        pos = state.pos
         if self._region.shape[0] != pos.shape[0]:
             self._region = np.empty(pos.shape[0], dtype=np.int8)
         d = self.domain
@@ -213,11 +221,11 @@ class VelocityImposition:
         )
         return self._region
 
-    def __call__(self, sim: object) -> None:
+    def __call__(self, sim: SimulationView) -> None:
         """Impose (and thermostat) for the step just completed."""
         if self._cell is None:  # called without sim.add
             self.attach(sim)
-        st = sim.state  # type: ignore[attr-defined]
+        st = sim.state
         region = self.classify(st)
         mobile = st.frozen == 0
         if st.step % self.imposition_period == 0:
@@ -229,14 +237,14 @@ class VelocityImposition:
             self.thermostat(st, rows)
             self.n_thermostat += 1
 
-    def impose(self, st: object, rows: np.ndarray) -> None:
+    def impose(self, st: State, rows: np.ndarray) -> None:
         """``v = v_bar + delta v`` on ``rows`` (or the local-mean correction)."""
         if rows.size == 0:
             return
         dim = self.domain.dim
-        pos = st.pos  # type: ignore[attr-defined]
-        vel = st.vel  # type: ignore[attr-defined]
-        mass = st.mass  # type: ignore[attr-defined]
+        pos = st.pos
+        vel = st.vel
+        mass = st.mass
         vbar = self.field(pos[rows])
         if self.keep_peculiar:
             dev = np.zeros_like(vel)
@@ -249,25 +257,25 @@ class VelocityImposition:
             )  # fmt: skip
             vel[rows, :dim] -= mean[:, :dim]
             return
-        tags = st.tag[rows]  # type: ignore[attr-defined]
+        tags = st.tag[rows]
         xi = particle_gaussians(self.seed, STREAM_VELOCITY_RESET, st.step, tags, dim)
         sigma = np.sqrt(self.kT / mass[rows])
         vel[rows, :dim] = vbar[:, :dim] + sigma[:, None] * xi
 
-    def thermostat(self, st: object, rows: np.ndarray) -> None:
+    def thermostat(self, st: State, rows: np.ndarray) -> None:
         """Momentum-conserving cell resampling of the buffer at ``buffer_kT``."""
         if rows.size == 0:
             return
         dim = self.domain.dim
-        pos = st.pos  # type: ignore[attr-defined]
-        vel = st.vel  # type: ignore[attr-defined]
-        mass = st.mass  # type: ignore[attr-defined]
+        pos = st.pos
+        vel = st.vel
+        mass = st.mass
         n = pos.shape[0]
         origin = np.zeros(3)
         u = np.empty((rows.size, 3))
         count = np.empty(rows.size, dtype=np.int64)
         cell_means(pos, vel, mass, rows, origin, self._cell, self._ncell, dim, u, count)
-        tags = st.tag[rows]  # type: ignore[attr-defined]
+        tags = st.tag[rows]
         xi = particle_gaussians(self.seed, STREAM_THERMOSTAT, st.step, tags, dim)
         noise = np.zeros((n, 3))
         noise[rows, :dim] = np.sqrt(self.buffer_kT / mass[rows])[:, None] * xi

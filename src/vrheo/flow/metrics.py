@@ -1,6 +1,6 @@
 """Binned flow metrics of the core (and of Omega_bc).
 
-physics.md sections 8 and 11 (item 13), section 7 for the measured core rate.
+docs/theory.md sections 8 and 11 (item 13), section 7 for the measured core rate.
 A :class:`FlowFieldSampler` is a post-step operation (``period`` steps apart)
 that accumulates, per bin of edge ``bin_size`` (default ``0.5 h``, the seed's
 bins) tiling a region box:
@@ -9,8 +9,8 @@ bins) tiling a region box:
   ``v_k`` [length/time];
 * ``sum m |v_i - v_bar(r_i)|^2`` -> the temperature map
   ``kT_k = <m |v - v_bar|^2> / D`` [energy] (peculiar velocities relative to
-  the imposed field at the particle, physics.md 7);
-* ``sum m d_i`` (SPH mass density of the summation, physics.md 2) -> the
+  the imposed field at the particle, docs/theory.md section 7);
+* ``sum m d_i`` (SPH mass density of the summation, docs/theory.md section 2) -> the
   density map and its fluctuation relative to the mean over bins.
 
 Derived quantities:
@@ -22,11 +22,12 @@ Derived quantities:
      = \\Big[\\frac{\\sum_k |v_k - \\bar v_k|^2}{\\sum_k|\\bar v_k|^2}\\Big]^{1/2}
 
   (sum over non-empty bins; not the seed's L1 "norm", singular at stagnation
-  points, physics.md 11.13), with a jackknife error over sample blocks and an
+  points, docs/theory.md section 11.13), with a jackknife error over sample
+  blocks and an
   estimate of the part of ``E`` that is thermal noise;
 * the measured core velocity gradient ``G`` from a count-weighted linear
   least-squares fit ``v_k = v_0 + G (x_k - x_ref)`` of the binned field (the
-  "measured core rate" entering the rheology, physics.md 7).
+  "measured core rate" entering the rheology, docs/theory.md section 7).
 
 Blocks of ``block_samples`` samples are kept for the error estimates.
 """
@@ -34,6 +35,7 @@ Blocks of ``block_samples`` samples are kept for the error estimates.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -41,6 +43,9 @@ from numba import njit
 from ..errors import ConfigError
 from .domain import REGION_BC, REGION_BUFFER, REGION_CORE, FlowDomain, classify_regions
 from .fields import VelocityField, as_field
+
+if TYPE_CHECKING:
+    from ..operations import SimulationView
 
 
 @njit(cache=True)
@@ -125,6 +130,8 @@ class FlowFieldSampler:
         start_step: samples only at steps >= start_step (discard a transient).
     """
 
+    category = "sampler"
+
     def __init__(
         self,
         domain: FlowDomain,
@@ -160,7 +167,8 @@ class FlowFieldSampler:
             "bc": (REGION_BC,),
             "inner": (REGION_CORE, REGION_BC),
         }[region]
-        self.nbin: np.ndarray | None = None
+        # bins per axis; set from bin_size now, or from the fluid's h on attach
+        self.nbin: np.ndarray = np.zeros(0, dtype=np.int64)
         if bin_size is not None:
             self._set_bins(bin_size)
 
@@ -196,10 +204,10 @@ class FlowFieldSampler:
         self._block_sum = np.zeros((nb, 3))
         self._block_n = 0
 
-    def attach(self, sim: object) -> None:
+    def attach(self, sim: SimulationView) -> None:
         """Default bin size 0.5 h from the simulation's fluid."""
-        if self.nbin is None:
-            self._set_bins(0.5 * sim.fluid.h)  # type: ignore[attr-defined]
+        if self.nbin.size == 0:
+            self._set_bins(0.5 * sim.fluid.h)
 
     @property
     def grid_shape(self) -> tuple[int, ...]:
@@ -207,12 +215,12 @@ class FlowFieldSampler:
         return tuple(int(n) for n in self.nbin[: self.dim])
 
     # -- sampling ----------------------------------------------------------------
-    def __call__(self, sim: object) -> None:
+    def __call__(self, sim: SimulationView) -> None:
         """Sample the current state (post-step operation)."""
-        st = sim.state  # type: ignore[attr-defined]
+        st = sim.state
         if st.step < self.start_step:
             return
-        if self.nbin is None:
+        if self.nbin.size == 0:
             self.attach(sim)
         self.sample(st.pos, st.vel, st.mass, st.d)
 
@@ -220,7 +228,7 @@ class FlowFieldSampler:
         self, pos: np.ndarray, vel: np.ndarray, mass: np.ndarray, dens: np.ndarray
     ) -> None:
         """Add one sample from (N, 3) ``pos``, ``vel`` and (N,) ``mass``, ``dens``."""
-        if self.nbin is None:
+        if self.nbin.size == 0:
             raise ConfigError("bin_size", None, "a bin size (or attach to a sim)")
         d = self.domain
         region = np.empty(pos.shape[0], dtype=np.int8)
@@ -379,12 +387,12 @@ class FlowFieldSampler:
             counts = np.array([b[0] for b in self._blocks])
             sums = np.array([b[1] for b in self._blocks])
             tc, ts = counts.sum(axis=0), sums.sum(axis=0)
-            Gs = []
+            G_jack = []
             for b in range(nb):
                 c = tc - counts[b]
                 vb = self._mean_v(c, ts - sums[b])
-                Gs.append(fit_linear_field(self.centres, vb, c, self.dim)[0])
-            Gs = np.array(Gs)
+                G_jack.append(fit_linear_field(self.centres, vb, c, self.dim)[0])
+            Gs = np.array(G_jack)
             se = np.sqrt((nb - 1) / nb * ((Gs - Gs.mean(axis=0)) ** 2).sum(axis=0))
         return {"L": G, "v0": v0, "x_ref": x_ref, "stderr": se}
 

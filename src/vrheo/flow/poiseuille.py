@@ -1,6 +1,6 @@
 """Reverse (periodic, double) Poiseuille flow: opposite body forces in two halves.
 
-physics.md section 10 (Backer et al. 2005). In a box periodic along ``y`` of
+docs/theory.md section 10 (Backer et al. 2005). In a box periodic along ``y`` of
 period ``L``, the body acceleration is ``+g e_x`` on ``0 <= y < L/2`` and
 ``-g e_x`` on ``L/2 <= y < L``. The steady Newtonian profile is
 

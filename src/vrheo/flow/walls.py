@@ -1,4 +1,4 @@
-"""Rigid and moving walls of frozen SDPD particles (physics.md section 8).
+"""Rigid and moving walls of frozen SDPD particles (docs/theory.md section 8).
 
 A wall is a region of space filled with particles taken from an equilibrated
 fluid and then frozen (the seed paper equilibrates, then freezes the particles
@@ -18,10 +18,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    from ..operations import SimulationView
 
 
 class Region:
@@ -33,6 +37,11 @@ class Region:
 
     def depth(self, pos: np.ndarray, L: np.ndarray) -> np.ndarray:
         """Distance inside the region (> 0 inside, 0 outside)."""
+        raise NotImplementedError
+
+    def mirror(self, pos: np.ndarray, L: np.ndarray) -> np.ndarray:
+        """Positions reflected out of the region through its nearest face
+        (regions a wall bounce-back can use)."""
         raise NotImplementedError
 
 
@@ -176,7 +185,9 @@ class Wall:
         return v
 
 
-def freeze_walls(sim, walls: Sequence[Wall], equilibrate_steps: int = 0) -> int:
+def freeze_walls(
+    sim: SimulationView, walls: Sequence[Wall], equilibrate_steps: int = 0
+) -> int:
     """Equilibrate the fluid, then freeze the particles inside each wall.
 
     The frozen particles get the wall's velocity and stop being integrated.
@@ -225,6 +236,9 @@ class WallReflection:
     ``n_reflections`` counts them.
     """
 
+    #: completes the step: samplers see the state the walls allow
+    category = "constraint"
+
     def __init__(self, walls: Sequence[Wall], period: int = 1) -> None:
         self.walls = list(walls)
         for w in self.walls:
@@ -237,7 +251,7 @@ class WallReflection:
         self.period = int(period)
         self.n_reflections = 0
 
-    def __call__(self, sim) -> None:
+    def __call__(self, sim: SimulationView) -> None:
         """Reflect the particles inside a wall."""
         st = sim.state
         for w in self.walls:
@@ -260,6 +274,8 @@ class WallPenetrationCheck:
     ``raise_on_penetration`` the run stops with a message.
     """
 
+    category = "sampler"
+
     def __init__(
         self,
         walls: Sequence[Wall],
@@ -275,7 +291,7 @@ class WallPenetrationCheck:
         self.n_penetrations = 0
         self.n_checks = 0
 
-    def __call__(self, sim) -> None:
+    def __call__(self, sim: SimulationView) -> None:
         """Check the current positions."""
         st = sim.state
         mob = st.frozen == 0
@@ -335,7 +351,7 @@ class BodyForce:
             raise ConfigError("body_force.g", tuple(g), "a finite acceleration")
         self.g = gv
 
-    def add_forces(self, sim) -> None:
+    def add_forces(self, sim: SimulationView) -> None:
         """Add ``m g`` to the force of every mobile particle."""
         st = sim.state
         mob = st.frozen == 0
@@ -367,7 +383,7 @@ def channel_walls(
 def couette_startup_profile(
     y: np.ndarray, t: float, U: float, H: float, nu: float, n_terms: int = 200
 ) -> np.ndarray:
-    """Start-up of plane Couette flow (physics.md section 10).
+    """Start-up of plane Couette flow (docs/theory.md section 10).
 
     Wall at ``y = 0`` at rest, wall at ``y = H`` moving with ``U`` from t = 0:
     ``v = U y/H - (2U/pi) sum_n (-1)^(n+1)/n sin(n pi y/H) exp(-n^2 pi^2 nu t/H^2)``.

@@ -1,6 +1,6 @@
 """Chain placement on a lattice: self-avoiding walks through nearest neighbours.
 
-Issue 6 / physics.md section 9. Chains must never start over-stretched: every
+docs/theory.md section 9. Chains must never start over-stretched: every
 bond is placed between two nearest lattice neighbours, so the initial bond
 length is the lattice spacing ``~dx`` (for the paper fluid ``dx = 0.2`` while
 ``lambda_max = 1.5 h = 6 dx``).

@@ -1,4 +1,4 @@
-"""Time-step limits of explicit SDPD, physics.md section 6.
+"""Time-step limits of explicit SDPD, docs/theory.md section 6.
 
 Practical (recommended) step:
 ``dt <= min(0.1 h/(c + v_max), 0.02 rho h^2/eta)``. Stability limit (refused
@@ -49,3 +49,17 @@ def time_step_limits(
         cfl_stability=0.25 * h / (c + v_max),
         viscous_stability=0.04 * rho0 * h * h / eta,
     )
+
+
+def choose_time_step(requested: float | str | None, limits: TimeStepLimits) -> float:
+    """The run's time step: ``requested`` when it is a number, else (``"auto"``
+    or None) the recommended step of ``limits``. The one place where the
+    automatic step is chosen: the input checks, ``vrheo check`` and the run
+    all call it with the same limits."""
+    if requested is None or requested == "auto":
+        return limits.recommended
+    if isinstance(requested, float | int) and not isinstance(requested, bool):
+        return float(requested)
+    from ..errors import ConfigError
+
+    raise ConfigError("dt", requested, 'a time step > 0, "auto" or None')

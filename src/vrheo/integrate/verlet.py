@@ -1,7 +1,7 @@
-"""Modified velocity Verlet of Groot & Warren, physics.md section 6.
+"""Modified velocity Verlet of Groot & Warren, docs/theory.md section 6.
 
 1. ``v^{n+1/2} = v^n + dt/(2m) f^n``; predictor ``v~ = v^n + lambda dt/m f^n``
-   (physics.md and LAMMPS use lambda = 1; vrheo defaults to lambda = 1/2,
+   (docs/theory.md and LAMMPS use lambda = 1; vrheo defaults to lambda = 1/2,
    whose temperature error at the automatic dt is ten times smaller)
 2. ``r^{n+1} = r^n + dt v^{n+1/2}``
 3. density, pressure and ``f^{n+1}(r^{n+1}, v~)`` with fresh noise

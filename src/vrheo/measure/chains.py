@@ -1,6 +1,6 @@
 """Chain statistics: end-to-end vector, gyration, orientation, bond lengths.
 
-Issue 6, physics.md section 9. For a linear chain of beads ``1..N`` (tags in
+docs/theory.md section 9. For a linear chain of beads ``1..N`` (tags in
 chain order) the end-to-end vector is the sum of minimum-image bond vectors,
 ``R = sum_s (r_{s+1} - r_s)`` (so chains crossing periodic / Lees-Edwards faces
 are handled), and the radius of gyration is that of the unwrapped beads,
@@ -150,6 +150,8 @@ class ChainSampler:
     accumulated counts on ``bond_edges``, ``theta_hist`` per-chain angles on
     ``theta_edges``.
     """
+
+    category = "sampler"
 
     def __init__(
         self,

@@ -1,4 +1,6 @@
-"""Equilibrium viscosity from transverse-current autocorrelations (physics.md 10).
+"""Equilibrium viscosity from transverse-current autocorrelations.
+
+docs/theory.md section 10.
 
 For a wavevector ``k = 2 pi n / L_b`` along axis b and a velocity component a
 perpendicular to it,
@@ -27,6 +29,8 @@ class TransverseCurrentSampler:
         modes: wavenumber indices n (k = 2 pi n / L_b).
         period: sampling interval [steps].
     """
+
+    category = "sampler"
 
     def __init__(self, modes: tuple[int, ...] = (1, 2), period: int = 10) -> None:
         self.modes = tuple(int(n) for n in modes)

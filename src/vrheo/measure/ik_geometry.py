@@ -1,6 +1,6 @@
 """Segment geometry of the Irving-Kirkwood stress: clipping and deposition.
 
-physics.md section 7 (clipping). The pair segment runs from ``r_i`` to
+docs/theory.md section 7 (clipping). The pair segment runs from ``r_i`` to
 ``r_i - r_ij``; ``ell^a_ij in [0, 1]`` is the fraction of it lying in bin
 ``Omega_a`` (clipped per axis). Segments that leave the box are tested with
 their images shifted by the periodic box vectors (with the Lees-Edwards x
@@ -33,7 +33,8 @@ def _clip_axis(s_in, s_out, x0, D, lo, hi):
 def segment_fraction(x0, y0, z0, Dx, Dy, Dz, lox, loy, loz, hix, hiy, hiz, dim):
     """Fraction of the segment ``r0 + s Delta``, s in [0,1], inside [lo, hi).
 
-    physics.md 7 (clipping); ``z`` is ignored in 2D. Returns ``ell in [0, 1]``.
+    docs/theory.md section 7 (clipping); ``z`` is ignored in 2D. Returns
+    ``ell in [0, 1]``.
     """
     s_in, s_out = _clip_axis(0.0, 1.0, x0, Dx, lox, hix)
     s_in, s_out = _clip_axis(s_in, s_out, y0, Dy, loy, hiy)

@@ -1,6 +1,6 @@
 """Compiled pair-virial and kinetic kernels of the Irving-Kirkwood stress.
 
-physics.md section 7: per bin ``a`` the kernels sum
+docs/theory.md section 7: per bin ``a`` the kernels sum
 ``sum_{i<j} ell^a_ij f_ij (x) r_ij`` (pair forces by part) and
 ``sum_{i in a} m v~_i (x) v~_i`` (kinetic) [force length]; ``measure.stress``
 divides by the bin volume and applies the sign. The pair forces come from

@@ -8,7 +8,7 @@ axis and accumulates, every ``period`` steps (post-step operation):
 * the peculiar temperature ``kT_k = <sum m |v - vbar(r)|^2> / (D <N_k>)``
   relative to the streaming field ``vbar`` (the imposed field; with no
   streaming field, relative to the slab's time-mean velocity, which keeps
-  the intra-slab gradient: physics.md 7);
+  the intra-slab gradient: docs/theory.md section 7);
 * the IK stress of each slab and part (``stress.bin_ik_stress`` with the
   slabs as bins, so the slab stresses average exactly to the region stress);
 * the Trouton ratio per slab (the seed paper's Fig. 7b) from the stress:
@@ -45,7 +45,11 @@ class SlabProfile:
         stress: also accumulate the slab stresses (costs one pair pass).
         bonded: optional ``bonded(sim) -> (i_rows, j_rows, f_ij)`` for the stress.
         start: first step sampled.
+        keep_series: keep the per-sample slab-mean velocities
+            (``velocity_series``; not part of :meth:`state_dict`).
     """
+
+    category = "sampler"
 
     def __init__(
         self,
@@ -57,6 +61,7 @@ class SlabProfile:
         stress: bool = True,
         bonded=None,
         start: int = 0,
+        keep_series: bool = True,
     ) -> None:
         if axis not in (0, 1, 2):
             raise ConfigError("axis", axis, "0, 1 or 2")
@@ -72,6 +77,7 @@ class SlabProfile:
         self.with_stress = bool(stress)
         self.bonded = bonded
         self.start = int(start)
+        self.keep_series = bool(keep_series)
         self.grid: BinGrid | None = None
         self.n_samples = 0
 
@@ -109,6 +115,20 @@ class SlabProfile:
             return
         if self.grid is None:
             self.attach(sim)
+        sums = None
+        if self.with_stress:
+            sums = ik_stress_sums(sim, self.grid, self.streaming, self.bonded)
+        self.accumulate(st, sums)
+
+    def accumulate(self, st, sums: np.ndarray | None = None) -> None:
+        """Add one sample of the state ``st``.
+
+        ``sums`` are this step's IK sums on this profile's grid
+        (``ik_stress_sums``, (n_bins, N_PARTS, 3, 3)), computed by the caller
+        when it needs them for something else too (the experiment recorder
+        sums them into the region stress); None: no stress this sample.
+        """
+        assert self.grid is not None, "attach the profile first"
         inside, idx = self._slab_index(st.pos)
         inside &= st.frozen == 0
         k = idx[inside]
@@ -123,22 +143,35 @@ class SlabProfile:
         self._count += cnt
         self._mass += ms
         self._mom += mom
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self._vel_series.append(np.where(ms[:, None] > 0, mom / ms[:, None], 0.0))
+        if self.keep_series:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean_v = np.where(ms[:, None] > 0, mom / ms[:, None], 0.0)
+            self._vel_series.append(mean_v)
+        D = self.dim
         if self.streaming is not None:
             vp = peculiar_velocity(st.vel, st.pos, self.streaming)[inside]
-            self._mv2 += np.bincount(
-                k, weights=m * (vp[:, : self.dim] ** 2).sum(axis=1), minlength=nb
-            )
-        else:
-            # raw second moment; the slab mean is removed in `temperature`
-            self._mv2 += np.bincount(
-                k, weights=m * (v[:, : self.dim] ** 2).sum(axis=1), minlength=nb
-            )
-        if self.with_stress:
-            sums = ik_stress_sums(sim, self.grid, self.streaming, self.bonded)
+        else:  # raw second moment; the slab mean is removed in `temperature`
+            vp = v
+        mv2 = (m[:, None] * vp[:, :D] ** 2).sum(axis=1)
+        self._mv2 += np.bincount(k, weights=mv2, minlength=nb)
+        if sums is not None:
             self._stress += -sums / self.grid.bin_volume
         self.n_samples += 1
+
+    _ARRAYS = ("_count", "_mass", "_mom", "_mv2", "_stress")
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The accumulators (for checkpoints): ``count``, ``mass``, ``mom``,
+        ``mv2``, ``stress``, ``n_samples``."""
+        d = {k[1:]: getattr(self, k) for k in self._ARRAYS}
+        d["n_samples"] = np.array(self.n_samples, dtype=np.int64)
+        return d
+
+    def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict` (after :meth:`attach`)."""
+        for k in self._ARRAYS:
+            setattr(self, k, np.array(d[k[1:]], dtype=np.float64))
+        self.n_samples = int(d["n_samples"])
 
     def _check(self) -> None:
         if self.n_samples == 0:
@@ -224,3 +257,60 @@ def trouton_profile(
     else:
         raise ConfigError("method", method, "'difference' or 'principal'")
     return a / (eps_dot * eta_s)
+
+
+class VelocityMap:
+    """Mass-weighted velocity map of a box region on bins of edge ~``bin_size``.
+
+    Accumulates, per bin, the particle count, the mass and the momentum of
+    the mobile particles inside ``[lo, hi)``; the time-mean velocity of a bin
+    is ``sum m v / sum m``. The experiment recorder fits the core's velocity
+    gradient to it and measures the relative L2 error against the target
+    field (docs/theory.md section 11, item 13). Bins tile the region:
+    ``shape = max(1, rint((hi - lo) / bin_size))`` per axis, C order.
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, dim: int, bin_size: float):
+        self.dim = int(dim)
+        self.lo = np.asarray(lo, dtype=np.float64)
+        self.hi = np.asarray(hi, dtype=np.float64)
+        ext = self.hi[:dim] - self.lo[:dim]
+        self.shape = np.maximum(1, np.rint(ext / bin_size)).astype(np.int64)
+        n = int(np.prod(self.shape))
+        self.count = np.zeros(n)
+        self.mass = np.zeros(n)
+        self.mom = np.zeros((n, 3))
+
+    def accumulate(
+        self, pos: np.ndarray, vel: np.ndarray, mass: np.ndarray, rows: np.ndarray
+    ) -> None:
+        """Add the particles selected by the boolean mask ``rows``."""
+        D = self.dim
+        rel = (pos[rows, :D] - self.lo[:D]) / (self.hi[:D] - self.lo[:D])
+        ijk = np.clip((rel * self.shape).astype(np.int64), 0, self.shape - 1)
+        flat = np.ravel_multi_index(tuple(ijk.T), tuple(self.shape))
+        n = self.count.size
+        m = mass[rows]
+        v = vel[rows]
+        self.count += np.bincount(flat, minlength=n)
+        self.mass += np.bincount(flat, weights=m, minlength=n)
+        for c in range(3):
+            self.mom[:, c] += np.bincount(flat, weights=m * v[:, c], minlength=n)
+
+    def centres(self) -> np.ndarray:
+        """(K, 3) bin centres (C order of ``shape``)."""
+        D = self.dim
+        edges = [
+            np.linspace(self.lo[a], self.hi[a], self.shape[a] + 1) for a in range(D)
+        ]
+        mids = [0.5 * (e[1:] + e[:-1]) for e in edges]
+        grids = np.meshgrid(*mids, indexing="ij")
+        out = np.zeros((int(np.prod(self.shape)), 3))
+        for a in range(D):
+            out[:, a] = grids[a].ravel()
+        return out
+
+    def velocity(self) -> np.ndarray:
+        """(K, 3) time-mean velocity per bin (NaN where empty)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.mom / self.mass[:, None]

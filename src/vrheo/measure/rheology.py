@@ -1,6 +1,6 @@
 """Rheological quantities from stress time series, with error bars.
 
-physics.md section 7 (flow ``x``, gradient ``y``, neutral ``z``; Cauchy
+docs/theory.md section 7 (flow ``x``, gradient ``y``, neutral ``z``; Cauchy
 stress ``sigma``, first index = force component):
 
 * shear viscosity ``eta_s = sigma_xy / gamma_dot``;
@@ -72,7 +72,8 @@ def strain_rates(L: np.ndarray) -> dict[str, float]:
     Returns ``eps_dot = L_xx``, ``gamma_x = L_xy``, ``gamma_y = L_yx``,
     ``gamma_dot = L_xy + L_yx`` (the shear rate of the symmetric part, twice
     the off-diagonal strain rate), ``lambda_E`` (largest in-plane strain-rate
-    eigenvalue, physics.md 7) and ``q`` (3D, from L_yy, L_zz; nan in 2D-like L).
+    eigenvalue, docs/theory.md section 7) and ``q`` (3D, from L_yy, L_zz; nan in
+    2D-like L).
     """
     L = np.asarray(L, dtype=np.float64)
     Lf = np.zeros((3, 3))
@@ -116,7 +117,7 @@ def normal_stress_differences(
 def principal_stresses(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """In-plane principal stresses ``(sigma_1 >= sigma_2)`` per sample.
 
-    Uses the symmetric part of the xy block (physics.md 7).
+    Uses the symmetric part of the xy block (docs/theory.md section 7).
     """
     s = _series(stress)
     sxx, syy = s[:, 0, 0], s[:, 1, 1]
@@ -253,7 +254,7 @@ def reverse_poiseuille_viscosity(
     equilibrate: bool = False,
     t0: int | None = None,
 ) -> tuple[MeanWithError, MeanWithError]:
-    """Viscosity from a reverse-Poiseuille profile fit (physics.md 10).
+    """Viscosity from a reverse-Poiseuille profile fit (docs/theory.md section 10).
 
     The bin-averaged profile is fitted sample by sample as
     ``v_x(y) = A phi(y) + c`` (linear least squares; ``phi`` the unit

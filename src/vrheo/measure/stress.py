@@ -1,6 +1,6 @@
 """Irving-Kirkwood (Hardy) stress in bins and the global virial stress.
 
-physics.md section 7. For a bin ``Omega_a`` of volume ``V_a`` (constant
+docs/theory.md section 7. For a bin ``Omega_a`` of volume ``V_a`` (constant
 weight), with ``f_ij`` the pair force on ``i`` due to ``j`` and
 ``r_ij = r_i - r_j`` (minimum image):
 
@@ -33,7 +33,7 @@ Conventions:
 * The stress is split into parts ``PART_KINETIC``, ``PART_CONSERVATIVE``,
   ``PART_DISSIPATIVE``, ``PART_RANDOM``, ``PART_BONDED``; the total is their
   sum (the random part has zero mean and may be left out as variance
-  reduction, physics.md 7).
+  reduction, docs/theory.md section 7).
 * Parallel pattern, deterministic for any thread count: a single bin (the
   default, e.g. the core) uses ``one_bin_pair_virial_rows``, per-row sums in
   registers reduced serially; a bin grid uses ``bin_ik_stress``, rows split
@@ -302,7 +302,7 @@ def ik_stress_sums(
             whole box as one bin (for tests).
         random: evaluate the random-force virial; False leaves that part
             exactly zero and skips the pair random numbers (cheaper; the
-            random virial has zero mean, physics.md 7).
+            random virial has zero mean, docs/theory.md section 7).
         fused: use the engine's fused virial of this step when there is one
             (whole box, one bin); False always makes a pass of its own.
 
@@ -429,7 +429,7 @@ class StressSampler:
         random_virial: evaluate the random-force part (default). False leaves
             it zero and skips the pair random numbers, ~1/4 cheaper; the
             random virial has zero mean, so leaving it out is an unbiased
-            variance reduction (physics.md 7), the same as
+            variance reduction (docs/theory.md section 7), the same as
             ``total_series(include_random=False)``.
         fused_virial: for the whole box as one bin (``region=None``, one
             bin), let the engine sum the pair virial inside the force pass of
@@ -536,7 +536,7 @@ def total_stress(parts: np.ndarray, include_random: bool = True) -> np.ndarray:
     """Sum of the parts (axis -3) of a stress array ``(..., N_PARTS, 3, 3)``.
 
     ``include_random=False`` leaves out the random virial (zero mean; an
-    unbiased variance reduction, physics.md 7).
+    unbiased variance reduction, docs/theory.md section 7).
     """
     parts = np.asarray(parts)
     tot = parts.sum(axis=-3)

@@ -1,4 +1,4 @@
-"""FENE bond kernels (physics.md section 9).
+"""FENE bond kernels (docs/theory.md section 9).
 
 Potential and force of a finitely extensible non-linear elastic (FENE) bond
 between particles ``i`` and ``j``, ``r_ij = r_i - r_j`` (minimum image)::
@@ -108,7 +108,7 @@ def add_fene_forces(pos, index_of_tag, bonds, k, lam2, L, dim, le_offset, force)
 def fene_pair_forces(
     pos, index_of_tag, bonds, k, lam2, L, dim, le_offset, i_rows, j_rows, f_ij
 ):
-    """Per-bond force vectors, for the Irving-Kirkwood stress (physics.md 7).
+    """Per-bond force vectors, for the Irving-Kirkwood stress (docs/theory.md section 7).
 
     Fills ``i_rows[b]``, ``j_rows[b]`` (current rows of the bond's particles)
     and ``f_ij[b]`` (force on ``i`` due to ``j``, ``-phi r_ij`` [force]) for

@@ -1,4 +1,4 @@
-"""Tait (Cole) equation of state, physics.md section 3.
+"""Tait (Cole) equation of state, docs/theory.md section 3.
 
 .. math::  p(\\rho) = \\frac{c^2\\rho_0}{7}\\Big[\\Big(\\frac{\\rho}{\\rho_0}\\Big)^7-1\\Big]+p_b
 

@@ -27,13 +27,13 @@ class SDPDFluid:
         pb: background pressure [stress], >= 0.
         zeta: bulk viscosity in the standard convention; ``None`` (default)
             selects the recommended ``zeta = (D+2)/D eta`` for which ``a = 0``,
-            ``b = 2(D+2) eta`` (physics.md 4.5, 5).
+            ``b = 2(D+2) eta`` (docs/theory.md section 4.5, 5).
         noise: ``"uniform"`` (default; unit variance on [-sqrt3, sqrt3],
             established DPD practice, Groot & Warren 1997, twice as fast) or
             ``"gaussian"`` (Box-Muller). Equipartition and the viscosity are
             validated with both.
 
-    The dissipative pair coefficients are (physics.md 4.2)
+    The dissipative pair coefficients are (docs/theory.md section 4.2)
     ``a = (D+2)/D eta - zeta`` and ``b = (D+2)(zeta + (D-2)/D eta)``.
     """
 

@@ -1,6 +1,6 @@
 """SDPD density and pair forces: the one place for each pair-force formula.
 
-physics.md sections 2 and 4. For a pair at ``r_ij = r_i - r_j`` (minimum
+docs/theory.md sections 2 and 4. For a pair at ``r_ij = r_i - r_j`` (minimum
 image), ``e_ij = r_ij/r``, ``v_ij = v_i - v_j``, with ``F_ij = -W'(r)/r``
 (Lucy) and ``P_i = p_i / d_i^2``:
 
@@ -12,7 +12,7 @@ image), ``e_ij = r_ij/r``, ``v_ij = v_i - v_j``, with ``F_ij = -W'(r)/r``
     f^R_{ij} = \\sqrt{\\frac{2k_BT F_{ij}}{d_i d_j}}
         [\\sqrt{a+b}\\,P_\\parallel + \\sqrt a\\,P_\\perp]\\frac{\\xi_{ij}}{\\sqrt{\\Delta t}}
 
-The recommended fluid (physics.md 4.5) is ``a = 0``, ``b = 2(D+2) eta``:
+The recommended fluid (docs/theory.md section 4.5) is ``a = 0``, ``b = 2(D+2) eta``:
 central forces, angular momentum conserved, one random number per pair.
 Any ``(a, b)`` with ``a >= 0`` is one parameter change away: the ``a`` term
 (non-central) draws ``D`` numbers per pair.
@@ -223,7 +223,7 @@ def compute_sdpd_forces(
             velocity jump (gamma_dot L_y) across the y face, 0 if none.
         pp: ``sdpd_pair.PairParams`` of the step: h^2, 1/h, the Lucy
             prefactor of F, the dissipative coefficients
-            a, b (physics.md 4.2), the noise amplitudes sqrt(2 kT (a+b)/dt),
+            a, b (docs/theory.md section 4.2), the noise amplitudes sqrt(2 kT (a+b)/dt),
             sqrt(2 kT a/dt), the step key of the SDPD random stream and the
             noise kind.
         force: (N,3) output [force].
@@ -233,7 +233,7 @@ def compute_sdpd_forces(
             1, 2 the conservative, dissipative and random parts and ``w`` =
             1/2 for a mobile ``j`` (the pair is visited from both ends) and 1
             for a frozen ``j`` (visited once): the rows sum to the whole-box
-            ``sum_{i<j} f_ij (x) r_ij`` of physics.md 7 that
+            ``sum_{i<j} f_ij (x) r_ij`` of docs/theory.md section 7 that
             ``measure.stress`` computes in a separate pass [force length].
     """
     n = pos.shape[0]

@@ -1,6 +1,6 @@
 """The SDPD pair: one compiled body for every pass over the pairs.
 
-physics.md sections 2 and 4. For a pair at ``r_ij = r_i - r_j`` (minimum
+docs/theory.md sections 2 and 4. For a pair at ``r_ij = r_i - r_j`` (minimum
 image), ``e_ij = r_ij/r``, ``v_ij = v_i - v_j`` (with the Lees-Edwards
 velocity jump across the y face), ``F_ij = -W'(r)/r`` (Lucy) and
 ``P_i = p_i / d_i^2``, the force on ``i`` due to ``j`` is
@@ -63,9 +63,9 @@ class PairParams(NamedTuple):
     sqrt_f0: float
     """sqrt(f0)."""
     a: float
-    """Dissipative coefficient of the non-central term (physics.md 4.2)."""
+    """Dissipative coefficient of the non-central term (docs/theory.md section 4.2)."""
     b: float
-    """Dissipative coefficient of the central term (physics.md 4.2)."""
+    """Dissipative coefficient of the central term (docs/theory.md section 4.2)."""
     c_par: float
     """a + b, the friction along e_ij."""
     sig_par: float

@@ -1,18 +1,22 @@
 """The simulation loop.
 
-Per-step order (modified velocity Verlet, physics.md section 6)::
+Per-step order (modified velocity Verlet, docs/theory.md section 6)::
 
-    kick_drift        v <- v + dt/2m f ; v~ <- v + lambda dt/m f ; r <- r + dt v ; wrap
-    box update        (Lees-Edwards offset advances, if any)
-    neighbour list    rebuilt (and particles re-sorted) if some moved > skin/2
-    density           d_i by summation, Tait p_i
-    forces            SDPD pair forces with v~, then external forces (body
-                      forces) in the order the force operations were added
+    kick_drift        v <- v + dt/2m f ; v~ <- v + lambda dt/m f ; r <- r + dt v ;
+                      wrap (Lees-Edwards aware)
+    box update        Lees-Edwards offset advances (no-op for a periodic box)
+    step += 1         the forces below use the pair noise of the new step
+    neighbour list    rebuilt (and particles re-sorted) when 2 max|dr| plus the
+                      Lees-Edwards image drift exceeds the skin
+    density           d_i by summation (self term included), Tait p_i
+    forces            SDPD pair forces with v~ (and the whole-box pair virial
+                      on the steps a sampler asks for it), then the force
+                      operations (bonds, body forces) in the order added
     final_kick        v <- v + dt/2m f
-    step += 1
-    post-step ops     each operation whose trigger fires, in insertion order
-                      (velocity imposition of the flow boundary condition,
-                      samplers, writers)
+    post-step ops     the operations whose trigger fires, by category:
+                      constraints (wall bounce-back), samplers, updaters
+                      (velocity imposition in the shell), writers;
+                      insertion order inside a category (vrheo.operations)
 
 Random numbers are keyed on (seed, stream, step, tags), so trajectories are
 bitwise reproducible for a given seed whatever the number of threads.
@@ -23,35 +27,26 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from typing import Protocol
+from typing import cast
 
 import numpy as np
 
 from ..errors import ConfigError, SimulationUnstable
-from ..integrate.timestep import TimeStepLimits, time_step_limits
+from ..integrate.timestep import TimeStepLimits, choose_time_step, time_step_limits
 from ..integrate.verlet import final_kick, kick_drift
 from ..neighbors.verlet import NeighborList
+from ..operations import (
+    CATEGORY_ORDER,
+    ForceOperation,
+    Operation,
+    Trigger,
+    category_of,
+)
 from ..physics.fluid import SDPDFluid
 from ..physics.sdpd import compute_density, compute_sdpd_forces
 from ..physics.sdpd_pair import PairParams
 from ..rng import STREAM_SDPD, step_key
-from .state import PER_PARTICLE, State
-
-
-class Operation(Protocol):
-    """Something the loop calls: ``period`` steps apart, after the step."""
-
-    period: int
-
-    def __call__(self, sim: Simulation) -> None:
-        """Act on the simulation (the step has been completed)."""
-
-
-class ForceOperation(Protocol):
-    """Adds to ``sim.state.force`` after the pair forces (e.g. a body force)."""
-
-    def add_forces(self, sim: Simulation) -> None:
-        """Add this operation's forces in place."""
+from ..state import PER_PARTICLE, State
 
 
 class Simulation:
@@ -60,7 +55,7 @@ class Simulation:
     Args:
         state: particles and box.
         fluid: the SDPD fluid (kernel support, EOS, viscosity, kT).
-        dt: time step; ``None`` picks the recommended step of physics.md 6.
+        dt: time step; ``None`` picks the recommended step of docs/theory.md section 6.
         seed: seed of the counter-based random numbers (any int >= 0).
         skin: Verlet-list skin [length]; default: about 10 steps of the
             fastest thermal particles between rebuilds, within [0.1 h, 0.3 h].
@@ -71,7 +66,7 @@ class Simulation:
         predictor_lambda: Groot-Warren lambda of the velocity predictor
             ``v~ = v + lambda dt/m f`` entering the dissipative force. Default
             0.5: measured equipartition error < 0.5 % up to dt = 1.6e-3 for the
-            paper fluid, whereas lambda = 1 (physics.md 6, LAMMPS fix sph)
+            paper fluid, whereas lambda = 1 (docs/theory.md section 6, LAMMPS fix sph)
             runs 6.6 % cold at the automatic dt (0.8 % at dt = 1e-4); see
             docs/validation.md.
     """
@@ -88,19 +83,7 @@ class Simulation:
         rho_bounds: tuple[float, float] = (0.5, 2.0),
         predictor_lambda: float = 0.5,
     ) -> None:
-        if fluid.dim != state.dim:
-            raise ConfigError("fluid.dim", fluid.dim, f"the box dimension {state.dim}")
-        if not (isinstance(seed, int | np.integer) and 0 <= seed < 2**63):
-            raise ConfigError("seed", seed, "an integer in [0, 2^63)")
-        L = state.box.lengths
-        for k, Lk in enumerate(L):
-            if Lk <= 2.0 * fluid.h:
-                raise ConfigError(
-                    f"box.lengths[{k}]",
-                    Lk,
-                    f"a box edge > 2h = {2 * fluid.h:g} (the kernel support h must "
-                    "be below half the box)",
-                )
+        _check_system(state, fluid, seed)
         self.state = state
         self.fluid = fluid
         self.seed = int(seed)
@@ -109,25 +92,7 @@ class Simulation:
         self.limits: TimeStepLimits = time_step_limits(
             fluid.h, fluid.c, fluid.eta, fluid.rho0, fluid.kT, m_min, self.v_flow
         )
-        if dt is None:
-            dt = self.limits.recommended
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ConfigError("dt", dt, "a time step > 0")
-        if dt > self.limits.stability and not force_dt:
-            raise ConfigError(
-                "dt",
-                dt,
-                f"dt <= {self.limits.stability:.3g}, the stability limit "
-                f"min(0.25 h/(c+v_max), 0.04 rho0 h^2/eta); pass force_dt=True to "
-                "override",
-            )
-        if dt > self.limits.recommended:
-            warnings.warn(
-                f"dt = {dt:g} is above the recommended {self.limits.recommended:.3g} "
-                "(0.1 h/(c+v_max), 0.02 rho0 h^2/eta)",
-                stacklevel=2,
-            )
-        self.dt = float(dt)
+        self.dt = _checked_dt(choose_time_step(dt, self.limits), self.limits, force_dt)
         if skin is None:
             # about 10 steps between rebuilds for the fastest thermal particles,
             # within [0.1 h, 0.3 h]; benchmarked (docs/performance.md): 0.1 h is
@@ -140,7 +105,8 @@ class Simulation:
         self.rho_bounds = (rho_bounds[0] * fluid.rho0, rho_bounds[1] * fluid.rho0)
         self.L = state.box.L3
         self.nlist = NeighborList(self.L, state.dim, fluid.h, self.skin, state.n)
-        self.operations: list[Operation] = []
+        self.operations: list[Operation] = []  # in run order
+        self._scheduled: list[tuple[int, int, Trigger, Operation]] = []
         self.force_operations: list[ForceOperation] = []
         self.reorder_callbacks: list[Callable[[np.ndarray], None]] = []
         # Lees-Edwards: x offset of the image above the top y face and the
@@ -148,8 +114,7 @@ class Simulation:
         self.le_offset = 0.0
         self.le_dv = 0.0
         self._le_offset_at_build = 0.0
-        self.sort_particles = True
-        # Groot-Warren predictor v~ = v + lam dt/m f (physics.md 6)
+        # Groot-Warren predictor v~ = v + lam dt/m f (docs/theory.md section 6)
         self.lam = float(predictor_lambda)
         if not 0.0 <= self.lam <= 1.0:
             raise ConfigError("predictor_lambda", predictor_lambda, "0 <= lambda <= 1")
@@ -163,14 +128,26 @@ class Simulation:
         self._no_virial = np.zeros((1, 27))
 
     # -- set-up ----------------------------------------------------------------
-    def add(self, op: object) -> None:
-        """Add an operation: a post-step ``Operation`` and/or a ``ForceOperation``."""
+    def add(self, op: object, trigger: Trigger | None = None) -> None:
+        """Add an operation: a post-step ``Operation`` and/or a ``ForceOperation``.
+
+        A post-step operation fires on ``trigger`` (default: every
+        ``op.period`` steps at phase ``op.phase``, 0 if absent) and runs in
+        the order of its ``category`` (``vrheo.operations``), so the order of
+        ``add`` calls matters only inside a category.
+        """
         if hasattr(op, "attach"):
             op.attach(self)
-        if hasattr(op, "add_forces"):
-            self.force_operations.append(op)  # type: ignore[arg-type]
-        if callable(op) and hasattr(op, "period"):
-            self.operations.append(op)  # type: ignore[arg-type]
+        if isinstance(op, ForceOperation):
+            self.force_operations.append(op)
+        if trigger is None and isinstance(op, Operation):
+            trigger = Trigger(int(op.period), int(getattr(op, "phase", 0)))
+        if trigger is not None and callable(op):
+            rank = CATEGORY_ORDER.index(category_of(op))
+            entry = (rank, len(self._scheduled), trigger, cast(Operation, op))
+            self._scheduled.append(entry)
+            self._scheduled.sort(key=lambda e: (e[0], e[1]))
+            self.operations = [e[3] for e in self._scheduled]
         self._forces_valid = False
 
     @property
@@ -192,11 +169,10 @@ class Simulation:
         drift = min(drift, self.L[0] - drift)
         if not self.nlist.needs_rebuild(st.pos, extra=drift):
             return
-        if self.sort_particles:
-            order = self.nlist.cell_order(st.pos)
-            st.permute(order)
-            for cb in self.reorder_callbacks:
-                cb(order)
+        order = self.nlist.cell_order(st.pos)
+        st.permute(order)
+        for cb in self.reorder_callbacks:
+            cb(order)
         self.nlist.build(st.pos, self.le_offset)
         self._le_offset_at_build = self.le_offset
 
@@ -238,7 +214,8 @@ class Simulation:
     def pair_params(self) -> PairParams:
         """``PairParams`` of the pair force for the current step: the one
         record the force pass and the stress drivers read, so that they
-        evaluate exactly the same forces (noise amplitudes physics.md 4.2)."""
+        evaluate exactly the same forces (noise amplitudes: docs/theory.md
+        section 4.2)."""
         fl = self.fluid
         kT = fl.kT
         a, b = float(fl.a), float(fl.b)
@@ -343,8 +320,8 @@ class Simulation:
             st.step += 1
             self.compute_forces(predictor=True)
             final_kick(st.vel, st.force, st.mass, st.frozen, dt)
-            for op in self.operations:
-                if st.step % op.period == 0:
+            for _, _, trigger, op in self._scheduled:
+                if st.step % trigger.period == trigger.phase:
                     op(self)
         self._forces_valid = True
 
@@ -411,3 +388,41 @@ class Simulation:
         """Mark forces stale (call after editing positions by hand)."""
         self._forces_valid = False
         self.pair_virial_step = -1
+
+
+def _check_system(state: State, fluid: SDPDFluid, seed: int) -> None:
+    """The fluid's dimension, the seed and the box edges (each > 2h)."""
+    if fluid.dim != state.dim:
+        raise ConfigError("fluid.dim", fluid.dim, f"the box dimension {state.dim}")
+    if not (isinstance(seed, int | np.integer) and 0 <= seed < 2**63):
+        raise ConfigError("seed", seed, "an integer in [0, 2^63)")
+    for k, Lk in enumerate(state.box.lengths):
+        if Lk <= 2.0 * fluid.h:
+            raise ConfigError(
+                f"box.lengths[{k}]",
+                Lk,
+                f"a box edge > 2h = {2 * fluid.h:g} (the kernel support h must "
+                "be below half the box)",
+            )
+
+
+def _checked_dt(dt: float, limits: TimeStepLimits, force_dt: bool) -> float:
+    """``dt`` if it is a step > 0 within the stability limit (or forced); a
+    warning above the recommended step."""
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ConfigError("dt", dt, "a time step > 0")
+    if dt > limits.stability and not force_dt:
+        raise ConfigError(
+            "dt",
+            dt,
+            f"dt <= {limits.stability:.3g}, the stability limit "
+            f"min(0.25 h/(c+v_max), 0.04 rho0 h^2/eta); pass force_dt=True to "
+            "override",
+        )
+    if dt > limits.recommended:
+        warnings.warn(
+            f"dt = {dt:g} is above the recommended {limits.recommended:.3g} "
+            "(0.1 h/(c+v_max), 0.02 rho0 h^2/eta)",
+            stacklevel=3,
+        )
+    return float(dt)

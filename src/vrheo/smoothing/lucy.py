@@ -1,4 +1,4 @@
-"""Lucy (1977) smoothing kernel, physics.md section 1.
+"""Lucy (1977) smoothing kernel, docs/theory.md section 1.
 
 .. math::
     W(r,h) = \\frac{w_D}{h^D}(1+3q)(1-q)^3,\\quad q=r/h<1,\\qquad

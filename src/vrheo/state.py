@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..geometry.box import Box
+from .errors import ConfigError
+from .geometry.box import Box
 
 PER_PARTICLE = (
     "pos",

@@ -1,6 +1,6 @@
 """Lees-Edwards simple shear: sliding periodic images (reference method).
 
-physics.md section 10 and issue 4. The periodic image above the top ``y``
+docs/theory.md section 10. The periodic image above the top ``y``
 face slides along ``x`` with velocity ``gamma_dot L_y``: its x offset is
 ``le_offset(t) = gamma_dot L_y t mod L_x``. A particle leaving through the
 top face re-enters at the bottom shifted by ``-le_offset`` in x with
@@ -9,8 +9,9 @@ image velocity shifted by ``gamma_dot L_y`` in the density, the forces and
 the stress (all handled by the engine once ``le_offset``/``le_dv`` are set).
 The steady state is simple shear ``vbar = (gamma_dot (y - y_c), 0, 0)``.
 
-Note: this module subclasses ``vrheo.simulation.Simulation`` (as asked by
-issue 4), i.e. ``flow`` imports ``simulation`` here.
+It lives in the simulation layer because it is a ``Simulation`` whose box
+moves (it overrides the ``_advance_box`` hook); the flow layer below only
+sees the ``le_offset`` and ``le_dv`` numbers.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
-from ..simulation.simulation import Simulation
+from .simulation import Simulation
 
 
 class LeesEdwardsSimulation(Simulation):
