@@ -8,12 +8,11 @@ import pytest
 from vrheo.io.config import (
     ConfigProblems,
     ExperimentConfig,
-    dumps_toml,
     load_experiment,
-    load_sweep,
     physics_warnings,
     validate_experiment,
 )
+from vrheo.io.sweep_config import dumps_toml, load_sweep
 
 
 def base(**sections) -> dict:

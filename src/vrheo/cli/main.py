@@ -28,6 +28,7 @@ import math
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -133,7 +134,7 @@ class _RichProgress:
             TimeRemainingColumn(),
             TextColumn("{task.fields[estimate]}"),
         )
-        self.task = None
+        self.task: Any = None  # rich's TaskID once the bar has a task
         self.label = label
         self.bar.start()
 
@@ -267,7 +268,8 @@ def _has_sweep(path: str) -> bool:
 
 
 def _check_sweep(path: str) -> int:
-    from ..io.config import ConfigProblems, load_sweep
+    from ..io.config import ConfigProblems
+    from ..io.sweep_config import load_sweep
 
     try:
         spec, members = load_sweep(path)
@@ -281,12 +283,14 @@ def _check_sweep(path: str) -> int:
     )
     for m in members:
         print(f"  {m.name}")
-    counts = {}
+    counts: dict[tuple, dict[str, Any]] = {}
     for m in members:
-        if m.config.fluid.chains is not None:
-            from ..io.config import chain_counts, lattice_count
+        if m.config.fluid.chains is None:
+            continue
+        from ..io.derived import chain_counts, lattice_count
 
-            c = chain_counts(m.config, lattice_count(m.config))
+        c = chain_counts(m.config, lattice_count(m.config))
+        if c is not None:
             counts.setdefault(tuple(sorted(c.items())), c)
     for c in counts.values():  # one line per distinct chain set-up
         _print_chains(c)
@@ -375,7 +379,8 @@ def cmd_report(args) -> int:
 def cmd_sweep(args) -> int:
     """Run a sweep file's members in parallel on Dask and assemble the table."""
     from ..experiment import RunFolderError, run_sweep
-    from ..io.config import ConfigProblems, load_sweep
+    from ..io.config import ConfigProblems
+    from ..io.sweep_config import load_sweep
 
     try:
         spec, members = load_sweep(args.file)

@@ -278,8 +278,8 @@ class UnitConverter:
     def __init__(self, units: dict[str, str], dim: int) -> None:
         import pint
 
-        self.ureg = pint.UnitRegistry()
-        u = self.ureg
+        self.ureg: Any = pint.UnitRegistry()
+        u: Any = self.ureg
         self.dim = dim
         L = u.Quantity(units["length"])
         M = u.Quantity(units["mass"])
