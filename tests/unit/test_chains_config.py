@@ -182,7 +182,7 @@ def test_bond_stress_enters_the_measured_stress():
 
 def test_sweep_curves_of_chain_statistics_and_report(tmp_path):
     from vrheo.analysis.report import write_report
-    from vrheo.experiment import _curves
+    from vrheo.experiment.sweep import _curves
 
     def row(gd, rep, theta, r2):
         e = {"error": 0.1}
@@ -236,7 +236,7 @@ def test_sweep_curves_keep_other_axes_apart(tmp_path):
     """A grid of rates x chain lengths gives one series per N: members with
     different N are never averaged together (the rates are the x axis)."""
     from vrheo.analysis.report import write_report
-    from vrheo.experiment import _curves, _flow_curve
+    from vrheo.experiment.sweep import _curves, _flow_curve
 
     def row(eps, N, value):
         return {
@@ -351,7 +351,7 @@ def test_core_margin_shrinks_the_measured_region_and_is_checked():
 
 
 def test_zip_partner_axes_do_not_split_the_curve():
-    from vrheo.experiment import _flow_curve
+    from vrheo.experiment.sweep import _flow_curve
 
     axes = {"flow.gamma_dot": [1.0, 3.0], "run.steps": [4000, 2000]}
     table = [

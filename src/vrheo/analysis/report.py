@@ -103,35 +103,68 @@ def _samples(v: dict[str, Any]) -> str:
 def build_report(run_dir: str | Path) -> str:
     """The HTML text of the report of ``run_dir``."""
     run_dir = Path(run_dir)
-    parts: list[str] = []
     cfg: dict[str, Any] = {}
     if (run_dir / CONFIG_NAME).exists():
         cfg = tomllib.loads((run_dir / CONFIG_NAME).read_text())
     name = cfg.get("name", run_dir.name)
-    parts.append(f"<h1>vrheo report: {html.escape(str(name))}</h1>")
+    parts = [f"<h1>vrheo report: {html.escape(str(name))}</h1>"]
     if cfg.get("description"):
         parts.append(f"<p>{html.escape(cfg['description'])}</p>")
     man = (
         read_json(run_dir / MANIFEST_NAME) if (run_dir / MANIFEST_NAME).exists() else {}
     )
     res = read_json(run_dir / RESULTS_NAME) if (run_dir / RESULTS_NAME).exists() else {}
-    if man:
-        keys = (
-            "status",
-            "vrheo_version",
-            "git_hash",
-            "seed",
-            "threads",
-            "n_particles",
-            "n_steps",
-            "dt",
-            "started",
-            "resumed_at_steps",
-        )
-        parts.append("<h2>Provenance</h2>")
+    parts += _provenance_section(man) + _results_sections(res)
+    dim = int(cfg.get("geometry", {}).get("dim", 2))
+    series = None
+    if (run_dir / SERIES_NAME).exists():
+        series = read_time_series(run_dir / SERIES_NAME)
+        eq = int(cfg.get("measurement", {}).get("equilibration", 0))
+        parts += _series_sections(series, eq)
+    if series is not None and "chain_theta" in series and series["step"].size:
+        parts.append(_chains_section(series, res, cfg, dim))
+    if (run_dir / PROFILES_NAME).exists():
+        parts += _profile_sections(run_dir, series, res, cfg, dim)
+    if (run_dir / SWEEP_RESULTS_NAME).exists():
+        parts.append(_sweep_section(read_json(run_dir / SWEEP_RESULTS_NAME)))
+    if cfg:
+        parts.append("<h2>Configuration (resolved)</h2>")
         parts.append(
-            _table([[k, man.get(k, "")] for k in keys if k in man], ["key", "value"])
+            _table([[k, json.dumps(v)] for k, v in _flatten(cfg)], ["key", "value"])
         )
+    body = "\n".join(parts)
+    return (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
+        f"<title>vrheo: {html.escape(str(name))}</title><style>{_CSS}</style>"
+        f"</head><body>{body}</body></html>\n"
+    )
+
+
+def _provenance_section(man: dict[str, Any]) -> list[str]:
+    """The manifest's provenance keys."""
+    if not man:
+        return []
+    keys = (
+        "status",
+        "vrheo_version",
+        "git_hash",
+        "seed",
+        "threads",
+        "n_particles",
+        "n_steps",
+        "dt",
+        "started",
+        "resumed_at_steps",
+    )
+    return [
+        "<h2>Provenance</h2>",
+        _table([[k, man.get(k, "")] for k in keys if k in man], ["key", "value"]),
+    ]
+
+
+def _results_sections(res: dict[str, Any]) -> list[str]:
+    """Results with their errors, performance and derived quantities."""
+    parts: list[str] = []
     results = res.get("results", {})
     if results:
         parts.append("<h2>Results</h2>")
@@ -166,84 +199,78 @@ def build_report(run_dir: str | Path) -> str:
         parts.append(
             _table([[k, v] for k, v in _flatten(res["derived"])], ["quantity", "value"])
         )
-    eq = int(cfg.get("measurement", {}).get("equilibration", 0))
-    dim = int(cfg.get("geometry", {}).get("dim", 2))
-    series = None
-    if (run_dir / SERIES_NAME).exists():
-        series = read_time_series(run_dir / SERIES_NAME)
-        if series and series["step"].size:
-            cols = [
-                c
-                for c in series
-                if c not in ("step", "time") and not c.startswith("chain_")
-            ]
-            parts.append("<h2>Time series</h2>")
-            parts.append(_img(plots.time_series_png(series, cols, eq), "time series"))
-            stress_cols = [
-                c for c in ("sigma_xy", "sigma_xx", "sigma_yy") if c in series
-            ]
-            parts.append("<h2>Stress probability densities</h2>")
-            parts.append(
-                _img(
-                    plots.stress_histogram_png(series, stress_cols, eq),
-                    "stress probability densities",
-                )
-            )
-    if series is not None and "chain_theta" in series and series["step"].size:
-        parts.append(_chains_section(series, res, cfg, dim))
-    if (run_dir / PROFILES_NAME).exists():
-        prof, attrs = read_profiles(run_dir / PROFILES_NAME)
-        parts.append(f"<h2>Profiles across {html.escape(str(attrs.get('axis')))}</h2>")
-        parts.append(f"<p>{attrs.get('n_samples')} samples.</p>")
-        target = prof.get("target_velocity")
-        axis = str(attrs.get("axis", "y"))
-        parts.append(_img(plots.profiles_png(prof, axis, dim, target), "profiles"))
-        if "trouton_input" in prof:
-            parts.append("<h2>Trouton ratio profile</h2>")
-            png = plots.trouton_profile_png(
-                prof["bin_centres"], prof["trouton_input"], axis
-            )
-            parts.append(_img(png, "Trouton ratio profile"))
-        if "tracer/snapshots" in prof and series is not None and "tracer_D" in series:
-            parts.append("<h2>Tracer droplet</h2>")
-            flow = cfg.get("flow", {})
-            eps = (
-                flow.get("epsilon_dot")
-                if flow.get("preset") == ("planar_extension")
-                else None
-            )
-            dt = float(res.get("dt", 0.0)) or None
-            st = np.asarray(prof["tracer/steps"], dtype=float)
-            png = plots.tracer_png(
-                series["time"],
-                series["tracer_D"],
-                prof["tracer/snapshots"],
-                st * dt if dt else None,
-                eps,
-            )
-            parts.append(_img(png, "tracer droplet"))
-        if "map/velocity" in prof and int(np.prod(prof["map/shape"][:2])) >= 4:
-            parts.append("<h2>Velocity field of the measured region</h2>")
-            png = plots.velocity_map_png(
-                prof["map/centres"],
-                prof["map/shape"],
-                prof["map/velocity"],
-                prof.get("map/target_velocity"),
-            )
-            parts.append(_img(png, "velocity map"))
-    if (run_dir / SWEEP_RESULTS_NAME).exists():
-        parts.append(_sweep_section(read_json(run_dir / SWEEP_RESULTS_NAME)))
-    if cfg:
-        parts.append("<h2>Configuration (resolved)</h2>")
-        parts.append(
-            _table([[k, json.dumps(v)] for k, v in _flatten(cfg)], ["key", "value"])
+    return parts
+
+
+def _series_sections(series: dict[str, np.ndarray] | None, eq: int) -> list[str]:
+    """Time series and stress probability densities."""
+    if not series or not series["step"].size:
+        return []
+    cols = [
+        c for c in series if c not in ("step", "time") and not c.startswith("chain_")
+    ]
+    stress_cols = [c for c in ("sigma_xy", "sigma_xx", "sigma_yy") if c in series]
+    return [
+        "<h2>Time series</h2>",
+        _img(plots.time_series_png(series, cols, eq), "time series"),
+        "<h2>Stress probability densities</h2>",
+        _img(
+            plots.stress_histogram_png(series, stress_cols, eq),
+            "stress probability densities",
+        ),
+    ]
+
+
+def _profile_sections(
+    run_dir: Path,
+    series: dict[str, np.ndarray] | None,
+    res: dict[str, Any],
+    cfg: dict[str, Any],
+    dim: int,
+) -> list[str]:
+    """Profiles, the Trouton profile, the tracer droplet and the velocity map."""
+    prof, attrs = read_profiles(run_dir / PROFILES_NAME)
+    parts = [
+        f"<h2>Profiles across {html.escape(str(attrs.get('axis')))}</h2>",
+        f"<p>{attrs.get('n_samples')} samples.</p>",
+    ]
+    target = prof.get("target_velocity")
+    axis = str(attrs.get("axis", "y"))
+    parts.append(_img(plots.profiles_png(prof, axis, dim, target), "profiles"))
+    if "trouton_input" in prof:
+        parts.append("<h2>Trouton ratio profile</h2>")
+        png = plots.trouton_profile_png(
+            prof["bin_centres"], prof["trouton_input"], axis
         )
-    body = "\n".join(parts)
-    return (
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
-        f"<title>vrheo: {html.escape(str(name))}</title><style>{_CSS}</style>"
-        f"</head><body>{body}</body></html>\n"
-    )
+        parts.append(_img(png, "Trouton ratio profile"))
+    if "tracer/snapshots" in prof and series is not None and "tracer_D" in series:
+        parts.append("<h2>Tracer droplet</h2>")
+        flow = cfg.get("flow", {})
+        eps = (
+            flow.get("epsilon_dot")
+            if flow.get("preset") == ("planar_extension")
+            else None
+        )
+        dt = float(res.get("dt", 0.0)) or None
+        st = np.asarray(prof["tracer/steps"], dtype=float)
+        png = plots.tracer_png(
+            series["time"],
+            series["tracer_D"],
+            prof["tracer/snapshots"],
+            st * dt if dt else None,
+            eps,
+        )
+        parts.append(_img(png, "tracer droplet"))
+    if "map/velocity" in prof and int(np.prod(prof["map/shape"][:2])) >= 4:
+        parts.append("<h2>Velocity field of the measured region</h2>")
+        png = plots.velocity_map_png(
+            prof["map/centres"],
+            prof["map/shape"],
+            prof["map/velocity"],
+            prof.get("map/target_velocity"),
+        )
+        parts.append(_img(png, "velocity map"))
+    return parts
 
 
 def _chains_section(

@@ -1,0 +1,252 @@
+"""Building an experiment: config -> fluid, particles, chains, walls, flow.
+
+Each function does one part of the build and is called by
+:class:`vrheo.experiment.Experiment` in a fixed order (the order fixes the
+random numbers, so it is part of the bitwise reproducibility of a run).
+Configuration objects stop here: the engine only sees numbers and arrays.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..flow.domain import FlowDomain
+from ..geometry.box import Box
+from ..geometry.lattice import lattice_positions, maxwell_boltzmann
+from ..io.derived import flow_domain
+from ..io.schema import ExperimentConfig
+from ..physics.fluid import SDPDFluid
+from ..simulation.simulation import Simulation
+from ..state import State
+
+if TYPE_CHECKING:
+    from ..flow.fields import VelocityField
+    from ..flow.imposition import VelocityImposition
+    from ..flow.walls import Wall
+    from ..polymers import FENEBonds
+
+AXES = {"x": 0, "y": 1, "z": 2}
+#: keys of vrheo.polymers errors -> keys of [fluid.chains]
+_CHAIN_KEYS = {"N_chain": "N", "n_chains": "phi_p", "phi_p": "phi_p"}
+
+
+def set_threads(threads: int | None) -> int:
+    """Numba threads for this run: ``threads`` (capped by NUMBA_NUM_THREADS,
+    with a warning) or all of them."""
+    import numba
+
+    cap = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    n = cap if threads is None else int(threads)
+    if n > cap:
+        warnings.warn(
+            f"run.threads = {n} exceeds NUMBA_NUM_THREADS = {cap}; using {cap}",
+            stacklevel=3,
+        )
+        n = cap
+    numba.set_num_threads(n)
+    return n
+
+
+def build_fluid(cfg: ExperimentConfig) -> SDPDFluid:
+    """The SDPD fluid of ``[fluid]`` (docs/theory.md sections 2-5)."""
+    fl = cfg.fluid
+    return SDPDFluid(
+        dim=cfg.geometry.dim,
+        h=cfg.h,
+        rho0=fl.rho0,
+        c=fl.c,
+        eta=fl.eta,
+        kT=fl.kT,
+        pb=fl.pb,
+        zeta=fl.zeta,
+        noise=fl.noise,
+    )
+
+
+def box_state(cfg: ExperimentConfig, fluid: SDPDFluid) -> State:
+    """A lattice filling the whole periodic box at temperature ``kT``."""
+    g = cfg.geometry
+    box = Box(tuple(cfg.box_lengths))
+    pos = lattice_positions(box, g.dx, g.lattice)
+    n = pos.shape[0]
+    mass = fluid.rho0 * box.volume / n
+    vel = maxwell_boltzmann(n, g.dim, fluid.kT, mass, cfg.run.seed)
+    return State(box, pos, vel, mass=mass)
+
+
+def place_chains(
+    cfg: ExperimentConfig, state: State, fluid: SDPDFluid, n_chains: int
+) -> FENEBonds | None:
+    """Place the FENE chains of ``[fluid.chains]`` on a fresh lattice state
+    (chain beads get typeid 1, the same SDPD physics); None without chains."""
+    ch = cfg.fluid.chains
+    if ch is None:
+        return None
+    from ..polymers import place_on_state
+
+    try:
+        return place_on_state(
+            state,
+            cfg.geometry.dx,
+            ch.N,
+            n_chains,
+            cfg.run.seed,
+            h=cfg.h,
+            kT=fluid.kT,
+            k=ch.k,
+            lambda_max=ch.lambda_max,
+        )
+    except ConfigError as exc:
+        key = _CHAIN_KEYS.get(exc.key, exc.key)
+        raise ConfigError(f"fluid.chains.{key}", exc.value, exc.allowed) from None
+
+
+def target_field(cfg: ExperimentConfig, domain: FlowDomain) -> VelocityField:
+    """The imposed field: a gridded ``field_file`` over the outer box of the
+    shell, corner ``nodal_velocities``, or the linear field
+    ``v_bar = v_c + L (x - x_c)`` of the preset (docs/theory.md section 8)."""
+    from ..flow.fields import GridField, LinearFlow, NodalField, node_bounds
+
+    flow = cfg.flow
+    D = cfg.geometry.dim
+    if flow.field_file is not None:
+        from ..io.config import load_field_file
+
+        values = load_field_file(flow.field_file, D)
+        return GridField(values, domain.bc_lo[:D], domain.bc_hi[:D])
+    if flow.nodal_velocities is not None:
+        corners = np.asarray(flow.nodal_velocities, dtype=np.float64)
+        lo, hi = node_bounds(domain, flow.nodes)
+        return NodalField(corners.reshape((2,) * D + (D,)), lo[:D], hi[:D])
+    xc = np.zeros(3)
+    xc[:D] = cfg.flow_center()
+    vc = np.zeros(3)
+    if flow.v_c is not None:
+        vc[:D] = flow.v_c
+    return LinearFlow(cfg.gradient_tensor(), xc[:D], vc[:D], dim=D)
+
+
+def boundary_flow(
+    cfg: ExperimentConfig, fluid: SDPDFluid
+) -> tuple[FlowDomain, VelocityField, State, VelocityImposition]:
+    """``(domain, field, state, imposition)`` of the arbitrary-flow boundary
+    condition: the core / shell / buffer box filled with the field's initial
+    velocities, and the imposition every ``N_u`` steps in the shell."""
+    from ..flow.imposition import VelocityImposition
+
+    g, flow = cfg.geometry, cfg.flow
+    domain = flow_domain(cfg)
+    if domain is None:
+        raise ConfigError("geometry.l_bc", g.l_bc, "> 0 for a boundary flow")
+    field = target_field(cfg, domain)
+    state = domain.build(
+        fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner"
+    )
+    imposition = VelocityImposition(
+        field,
+        domain,
+        period=flow.N_u,
+        keep_peculiar=flow.keep_peculiar,
+        buffer_kT=flow.buffer_kT,
+        check_div=False,
+    )
+    return domain, field, state, imposition
+
+
+def mark_tracer(sim: Simulation, center: np.ndarray, radius: float) -> None:
+    """Type 1 for the particles within ``radius`` of ``center`` (a droplet of
+    the same fluid: only the label differs)."""
+    st = sim.state
+    D = st.dim
+    d = st.pos[:, :D] - center[:D]
+    L = sim.L[:D]
+    d -= L * np.round(d / L)
+    inside = (d**2).sum(axis=1) < radius * radius
+    if not inside.any():
+        raise ConfigError(
+            "measurement.tracer_radius",
+            radius,
+            "a radius that holds at least one particle",
+        )
+    st.typeid[inside] = 1
+
+
+def _wall_list(cfg: ExperimentConfig) -> list[Wall]:
+    """The ``Wall`` objects of ``geometry.walls``."""
+    from ..flow.walls import BoxRegion, HalfSpace, Slab, Wall
+
+    g = cfg.geometry
+    walls = []
+    for k, w in enumerate(g.walls):
+        axis = AXES[w.axis]
+        if axis >= g.dim:
+            raise ConfigError(
+                f"geometry.walls[{k}].axis", w.axis, f"an axis of {g.dim}D"
+            )
+        region: Slab | HalfSpace | BoxRegion
+        if w.kind == "half_space":
+            assert w.position is not None  # the schema completes the wall
+            region = HalfSpace(axis, w.position, w.side)
+            walls.append(Wall(region, tuple(w.velocity), f"geometry.walls[{k}]"))
+            continue
+        assert w.lo is not None and w.hi is not None  # the schema completes it
+        if w.kind == "slab":
+            region = Slab(axis, w.lo[0], w.hi[0])
+        else:
+            if len(w.lo) != g.dim:
+                raise ConfigError(
+                    f"geometry.walls[{k}].lo",
+                    w.lo,
+                    f"{g.dim} values (one per axis)",
+                )
+            region = BoxRegion(tuple(w.lo), tuple(w.hi))
+        walls.append(Wall(region, tuple(w.velocity), f"geometry.walls[{k}]"))
+    return walls
+
+
+def freeze_walls(cfg: ExperimentConfig, sim: Simulation) -> list[Wall]:
+    """Freeze the walls of ``geometry.walls`` after a free-fluid run and add
+    their bounce-back; the experiment's clock starts afterwards."""
+    if not cfg.geometry.walls:
+        return []
+    from ..flow.walls import WallReflection
+    from ..flow.walls import freeze_walls as freeze
+
+    walls = _wall_list(cfg)
+    # the wall run is preparation. It draws its noise from a derived seed, so
+    # that restarting the step counter does not replay the same random numbers.
+    seed = sim.seed
+    sim.seed = (seed + 0x5EED_0F_3A11) % 2**63
+    try:
+        freeze(sim, walls, equilibrate_steps=cfg.geometry.wall_equilibration)
+    finally:
+        sim.seed = seed
+    sim.state.step = 0
+    sim.state.time = 0.0
+    sim.add(WallReflection(walls))
+    return walls
+
+
+def measured_region(
+    cfg: ExperimentConfig, domain: FlowDomain | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` of the measured region: the core less
+    ``measurement.core_margin`` on every side for a boundary flow, else the
+    whole box."""
+    D = cfg.geometry.dim
+    if domain is not None:
+        lo, hi = domain.core_lo.copy(), domain.core_hi.copy()
+        margin = cfg.measurement.core_margin
+        lo[:D] += margin
+        hi[:D] -= margin
+        if D == 2:
+            lo[2], hi[2] = 0.0, 1.0
+        return lo, hi
+    lo = np.zeros(3)
+    hi = np.ones(3)
+    hi[:D] = cfg.box_lengths
+    return lo, hi

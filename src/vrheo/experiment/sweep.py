@@ -1,0 +1,319 @@
+"""Sweeps: many experiments in parallel on Dask, and the flow curves
+(replica means against the first numeric axis, one series per combination
+of the other axes) assembled from their results."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .rundir import resume_run, start_run
+
+
+def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
+    """Run (or resume, or skip when finished) one sweep member; Dask task.
+
+    Returns ``{"member", "status", "results", "main_quantity", "error"}``.
+    """
+    from pathlib import Path
+
+    from ..io.checkpoint import latest_checkpoint
+    from ..io.config import validate_experiment
+    from ..io.outputs import MANIFEST_NAME, RESULTS_NAME, read_json
+
+    folder = Path(run_dir)
+    name = folder.name
+    try:
+        man = (
+            read_json(folder / MANIFEST_NAME)
+            if (folder / MANIFEST_NAME).exists()
+            else {}
+        )
+        if man.get("status") == "finished" and (folder / RESULTS_NAME).exists():
+            payload = read_json(folder / RESULTS_NAME)
+            status = "finished"
+        elif latest_checkpoint(folder) is not None:
+            payload = resume_run(folder)
+            status = "finished"
+        else:
+            if folder.exists() and not (folder / MANIFEST_NAME).exists():
+                import shutil
+
+                shutil.rmtree(folder)  # killed before its manifest: start afresh
+            cfg = validate_experiment(config)
+            payload = start_run(cfg, folder, overwrite=True)
+            status = "finished"
+    except Exception as exc:  # a failed member must not sink the sweep
+        return {
+            "member": name,
+            "status": "failed",
+            "error": f"{type(exc).__name__}: {exc}",
+            "results": {},
+            "main_quantity": None,
+        }
+    return {
+        "member": name,
+        "status": status,
+        "results": payload.get("results", {}),
+        "main_quantity": payload.get("main_quantity"),
+        "error": None,
+    }
+
+
+def _curve_points(
+    rows: list[tuple[float, float, float]],
+) -> tuple[list[float], list[float], list[float], list[int]]:
+    """Replica means and errors of ``(x, value, error)`` rows, sorted by x."""
+    groups: dict[float, list[tuple[float, float]]] = {}
+    for x, v, e in rows:
+        groups.setdefault(x, []).append((v, e))
+    xs = sorted(groups)
+    vals, errs, nrep = [], [], []
+    for x in xs:
+        arr = np.array(groups[x], dtype=np.float64)
+        n = len(arr)
+        vals.append(float(arr[:, 0].mean()))
+        # independent replicas: error of the mean of n estimates
+        e_in = float(np.sqrt(np.nansum(arr[:, 1] ** 2)) / n)
+        e_out = float(arr[:, 0].std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
+        errs.append(max(e_in, e_out))
+        nrep.append(n)
+    return xs, vals, errs, nrep
+
+
+def _flow_curve(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
+    """Replica-averaged main quantity against the first numeric sweep axis.
+
+    With one varying axis: ``x``, ``value``, ``error``, ``replicas``. When
+    another axis takes several values at one x (a grid of rates x chain
+    lengths, say; not a zip partner, which x fixes), members are never
+    averaged across it: the curve holds one ``series`` entry per combination
+    of those axes (``label``, ``fixed`` = their values, and its own ``x``,
+    ``value``, ``error``, ``replicas``), and no top-level points.
+    """
+    axes = list(spec["axes"])
+    if not axes or qty is None:
+        return None
+    x_name = next(
+        (a for a in axes if all(isinstance(v, int | float) for v in spec["axes"][a])),
+        None,
+    )
+    if x_name is None:
+        return None
+    done = [r for r in table if r.get("status") == "finished"]
+
+    def splits(a: str) -> bool:
+        # a series axis takes several values at one x (grid; not a zip
+        # partner of x, whose value x itself fixes)
+        seen: dict[float, set[str]] = {}
+        for r in done:
+            x = float(r["overrides"][x_name])
+            seen.setdefault(x, set()).add(str(r["overrides"][a]))
+        return any(len(v) > 1 for v in seen.values())
+
+    others = [a for a in axes if a != x_name and splits(a)]
+    by_series: dict[tuple, list[tuple[float, float, float]]] = {}
+    for row in table:
+        v = row.get("results", {}).get(qty)
+        if row.get("status") != "finished" or not v:
+            continue
+        key = tuple(row["overrides"][a] for a in others)
+        x = float(row["overrides"][x_name])
+        by_series.setdefault(key, []).append((x, v["value"], v["error"]))
+    curve: dict[str, Any] = {
+        "x_name": x_name,
+        "quantity": qty,
+        "reference": 1.0 if qty.endswith("_over_eta") else None,
+    }
+    if not others:
+        xs, vals, errs, nrep = _curve_points(by_series.get((), []))
+        curve.update(x=xs, value=vals, error=errs, replicas=nrep)
+        return curve
+
+    def order(key: tuple) -> list[tuple[int, float, str]]:
+        # numeric values in numeric order (N = 2 before N = 16)
+        return [
+            (0, float(v), "") if isinstance(v, int | float) else (1, 0.0, str(v))
+            for v in key
+        ]
+
+    series = []
+    for key in sorted(by_series, key=order):
+        xs, vals, errs, nrep = _curve_points(by_series[key])
+        fixed = dict(zip(others, key, strict=True))
+        label = ", ".join(f"{a.rsplit('.', 1)[-1]} = {v}" for a, v in fixed.items())
+        series.append(
+            {
+                "label": label,
+                "fixed": fixed,
+                "x": xs,
+                "value": vals,
+                "error": errs,
+                "replicas": nrep,
+            }
+        )
+    curve["series"] = series
+    return curve
+
+
+#: results assembled against the sweep axis besides the main quantity
+CURVE_QUANTITIES = (
+    "eta_s",
+    "N1",
+    "N2",
+    "Psi1",
+    "eta_E",
+    "eta_U",
+    "eta_bonded",
+    "eta_minus_eta_input",
+    "N1_bonded",
+    "eta_E_bonded",
+    "eta_E_minus_4eta_input",
+    "eta_U_bonded",
+    "eta_U_minus_3eta_input",
+    "chain_theta_deg",
+    "chain_R2",
+    "chain_R2_over_R2_0",
+    "chain_Rg2",
+)
+
+
+def _curves(spec: dict[str, Any], table: list[dict[str, Any]], qty: str | None):
+    """``{name: curve}`` of the main quantity and of every ``CURVE_QUANTITIES``
+    entry that the finished members report (error bars as ``_flow_curve``)."""
+    names = [qty] if qty else []
+    names += [q for q in CURVE_QUANTITIES if q != qty]
+    out: dict[str, Any] = {}
+    for q in names:
+        if not any(q in r.get("results", {}) for r in table):
+            continue
+        c = _flow_curve(spec, table, q)
+        if c is not None and (c.get("x") or c.get("series")):
+            out[q] = c
+    return out
+
+
+def run_sweep(
+    spec: dict[str, Any],
+    members: list,
+    out_dir,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    steps: int | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run sweep members in parallel on Dask; write ``sweep_results.json``.
+
+    Args:
+        spec: the sweep spec of ``load_sweep`` (mode, replicas, axes).
+        members: the ``SweepMember`` list of ``load_sweep``.
+        out_dir: sweep folder; member ``k`` runs in ``out_dir/members/<name>``.
+        scheduler: address of an existing Dask scheduler (``tcp://host:8786``);
+            default a ``LocalCluster`` of ``n_workers`` single-threaded worker
+            processes (default: the machine's cores).
+        steps: override ``run.steps`` of every member (trial runs).
+
+    Members whose folder holds a finished run are not rerun; interrupted ones
+    resume from their last checkpoint. With ``scheduler``, ``out_dir`` must be
+    on a file system that the workers share (same path). Each member runs
+    with ``run.threads`` (default 1: the parallelism is across members).
+    """
+    from pathlib import Path
+
+    from ..io.outputs import write_json
+
+    log = log or (lambda s: None)
+    out_dir = Path(out_dir)
+    (out_dir / "members").mkdir(parents=True, exist_ok=True)
+    tasks = _member_tasks(members, out_dir, steps)
+    rows = _run_on_dask(tasks, scheduler, n_workers, log)
+    table = [rows[m.name] for m in members if m.name in rows]
+    qty = next((r["main_quantity"] for r in table if r.get("main_quantity")), None)
+    summary = {
+        "mode": spec["mode"],
+        "replicas": spec["replicas"],
+        "axes": spec["axes"],
+        "main_quantity": qty,
+        "table": table,
+        "flow_curve": _flow_curve(spec, table, qty),
+        # N1, Psi1, chain orientation and stretch, ... against the same axis
+        "curves": _curves(spec, table, qty),
+    }
+    write_json(out_dir / "sweep_results.json", summary)
+    from ..analysis.report import write_report
+
+    write_report(out_dir)
+    return summary
+
+
+def _member_tasks(members: list, out_dir, steps: int | None) -> list[tuple]:
+    """``(member, config dict, folder)`` per member: one thread each unless
+    ``run.threads`` says otherwise, ``steps`` applied (trial runs)."""
+    tasks = []
+    for m in members:
+        d = m.config.model_dump()
+        if d["run"]["threads"] is None:
+            d["run"]["threads"] = 1
+        if steps is not None:
+            d["run"]["steps"], d["run"]["time"] = int(steps), None
+            if d["measurement"]["equilibration"] >= steps:
+                d["measurement"]["equilibration"] = int(steps) // 2
+        tasks.append((m, d, str(out_dir / "members" / m.name)))
+    return tasks
+
+
+def _run_on_dask(
+    tasks: list[tuple],
+    scheduler: str | None,
+    n_workers: int | None,
+    log: Callable[[str], None],
+) -> dict[str, dict[str, Any]]:
+    """Run the members on a local cluster (or ``scheduler``); their rows by
+    member name, as they finish."""
+    import os
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        n = n_workers or os.cpu_count() or 1
+        n = max(1, min(n, len(tasks)))
+        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+        log(f"local Dask cluster: {n} worker(s)")
+    else:
+        client = Client(scheduler)
+        log(f"Dask scheduler {scheduler}")
+    rows: dict[str, dict[str, Any]] = {}
+    try:
+        futures = {
+            client.submit(
+                run_sweep_member,
+                d,
+                path,
+                key=f"vrheo-{m.name}-{os.getpid()}",
+                pure=False,
+            ): m
+            for m, d, path in tasks
+        }
+        for fut in as_completed(futures):
+            m = futures[fut]
+            r = fut.result()
+            r["overrides"] = m.overrides
+            r["replica"] = m.replica
+            rows[m.name] = r
+            log(
+                f"member {m.name}: {r['status']}"
+                + (f" ({r['error']})" if r.get("error") else "")
+            )
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return rows
