@@ -4,7 +4,8 @@ Usage::
 
     NUMBA_NUM_THREADS=1 python benchmarks/bench_flow.py [--dim 2] [--steps 600]
 
-Paper case (physics.md 8): rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1,
+Paper case (docs/theory.md section 8): rho0 = 1, dx = 0.2, h = 0.8, eta = 3,
+c = 80, kT = 1,
 l = 8h, l_bc = 2h, l_0 = 3.75h, planar extension eps_dot = 1 (2D: 6084
 particles), automatic dt, N_u = 10. Measured, after a warm-up that compiles:
 
@@ -16,7 +17,7 @@ particles), automatic dt, N_u = 10. Measured, after a warm-up that compiles:
 * ``end_to_end``: seconds per step with the imposition attached (blocks
   interleaved with the bare run, medians, so that machine load cancels).
 
-Target (issue 3): imposition + bookkeeping < 10 % of a step at N_u = 10.
+Target: imposition + bookkeeping < 10 % of a step at N_u = 10.
 Writes ``benchmarks/results/bench_flow.json`` with the machine information.
 """
 

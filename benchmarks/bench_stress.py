@@ -26,7 +26,7 @@ Cases: ``core`` (one bin = the central half of each edge, the default use),
 summed inside the integrator's force pass: the default for the whole box),
 ``slabs20`` (20 slabs across the core), and
 each ``*_norandom`` without the random virial (``random_virial=False``).
-Targets (issue 4): every step < 30 %, every 10 steps < 5 % (one-bin core).
+Targets: every step < 30 %, every 10 steps < 5 % (one-bin core).
 Writes ``benchmarks/results/bench_stress.json`` with the machine information.
 """
 

@@ -1,4 +1,4 @@
-"""FENE bond kernels and the FENEBonds force operation (issue 6)."""
+"""FENE bond kernels and the FENEBonds force operation."""
 
 from __future__ import annotations
 

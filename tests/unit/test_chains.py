@@ -1,4 +1,4 @@
-"""Chain placement and chain statistics (issue 6)."""
+"""Chain placement and chain statistics."""
 
 from __future__ import annotations
 

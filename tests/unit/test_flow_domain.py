@@ -56,7 +56,7 @@ def test_lattice_counts_match_geometry(dim, l, l_bc, l_0):
     assert c["N_bc"] == pytest.approx(exp["bc"], rel=1e-9)
     assert c["buffer_overhead"] == pytest.approx(c["N_0"] / c["N_core"])
     assert c["total_overhead"] == pytest.approx((c["N_bc"] + c["N_0"]) / c["N_core"])
-    # physics.md 8 scaling of the counts
+    # docs/theory.md section 8 scaling of the counts
     L = l + 2 * l_bc + 2 * l_0
     assert c["N_0"] / c["N_core"] == pytest.approx(
         (L**dim - (l + 2 * l_bc) ** dim) / l**dim, rel=1e-9

@@ -99,7 +99,7 @@ def test_nodal_conventions_exact_and_consistent(rng, dim):
     np.testing.assert_allclose(outer.lo[:dim], dom.l_0)
     np.testing.assert_allclose(core.lo[:dim], dom.l_0 + dom.l_bc)
     # mixing conventions (core-corner target values on outer nodes) under-
-    # imposes the gradient by l / (l + 2 l_bc) (physics.md 8)
+    # imposes the gradient by l / (l + 2 l_bc) (docs/theory.md section 8)
     mixed = NodalField(core.node_values, outer.lo[:dim], outer.hi[:dim])
     G = mixed.gradient_at(dom.center[None, :], 1e-3)[0, :dim, :dim]
     np.testing.assert_allclose(G, L * 6.4 / (6.4 + 3.2), rtol=1e-9, atol=1e-12)

@@ -1,4 +1,4 @@
-"""Lucy kernel: normalisation and moments (physics.md section 1) by quadrature."""
+"""Lucy kernel: normalisation and moments (docs/theory.md section 1) by quadrature."""
 
 import math
 
