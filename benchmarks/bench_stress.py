@@ -76,13 +76,13 @@ def force_pass_times(sim: vr.Simulation, calls: int, repeats: int) -> tuple:
     for _ in range(repeats):
         for k in (0, 1):
             if k:
-                sim.operations.append(want)
+                sim.add(want)
             t0 = time.perf_counter()
             for _ in range(calls):
                 sim.compute_forces(predictor=True)
             best[k] = min(best[k], (time.perf_counter() - t0) / calls)
             if k:
-                sim.operations.remove(want)
+                sim.remove(want)
     return best[0], best[1]
 
 
@@ -139,7 +139,7 @@ def main() -> None:
         s = sampler(name, 1)
         sim.add(s)
         sim.run(2)
-        sim.operations.remove(s)
+        sim.remove(s)
 
     results: dict[str, float] = {}
     t_step = time_per_step(sim, args.steps, args.repeats)
@@ -154,7 +154,7 @@ def main() -> None:
         if fused[name]:
             sim.add(s)  # one step so that this step's fused virial exists
             sim.run(1)
-            sim.operations.remove(s)
+            sim.remove(s)
         else:
             s.attach(sim)
         best = float("inf")
@@ -168,7 +168,7 @@ def main() -> None:
             s = sampler(name, every)
             sim.add(s)
             t = time_per_step(sim, args.steps, args.repeats)
-            sim.operations.remove(s)
+            sim.remove(s)
             results[f"end_to_end_{name}_every_{every}"] = t
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2

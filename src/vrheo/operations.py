@@ -89,6 +89,9 @@ class SimulationView(Protocol):
     def add(self, op: object, trigger: Trigger | None = None) -> None:
         """Add an operation."""
 
+    def remove(self, op: object) -> None:
+        """Remove an operation."""
+
     def run(self, n_steps: int) -> None:
         """Advance ``n_steps`` steps."""
 

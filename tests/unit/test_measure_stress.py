@@ -287,7 +287,7 @@ def test_sampler_series_and_mean_consistent(sheared_sim):
     )
     sim.add(samp)
     sim.run(10)
-    sim.operations.remove(samp)
+    sim.remove(samp)
     assert samp.n_samples == 5
     assert samp.series.shape == (5, N_PARTS, 3, 3)
     np.testing.assert_allclose(

@@ -105,8 +105,10 @@ class Simulation:
         self.rho_bounds = (rho_bounds[0] * fluid.rho0, rho_bounds[1] * fluid.rho0)
         self.L = state.box.L3
         self.nlist = NeighborList(self.L, state.dim, fluid.h, self.skin, state.n)
-        self.operations: list[Operation] = []  # in run order
+        # post-step operations: (category rank, insertion number, trigger, op)
         self._scheduled: list[tuple[int, int, Trigger, Operation]] = []
+        self._operations: tuple[Operation, ...] = ()  # in run order
+        self._n_added = 0
         self.force_operations: list[ForceOperation] = []
         self.reorder_callbacks: list[Callable[[np.ndarray], None]] = []
         # Lees-Edwards: x offset of the image above the top y face and the
@@ -144,11 +146,34 @@ class Simulation:
             trigger = Trigger(int(op.period), int(getattr(op, "phase", 0)))
         if trigger is not None and callable(op):
             rank = CATEGORY_ORDER.index(category_of(op))
-            entry = (rank, len(self._scheduled), trigger, cast(Operation, op))
+            entry = (rank, self._n_added, trigger, cast(Operation, op))
+            self._n_added += 1
             self._scheduled.append(entry)
             self._scheduled.sort(key=lambda e: (e[0], e[1]))
-            self.operations = [e[3] for e in self._scheduled]
+            self._operations = tuple(e[3] for e in self._scheduled)
         self._forces_valid = False
+
+    def remove(self, op: object) -> None:
+        """Remove an operation added with :meth:`add` (its post-step and force
+        parts). Removing a force operation marks the forces stale."""
+        n = len(self._scheduled)
+        self._scheduled = [e for e in self._scheduled if e[3] is not op]
+        found = len(self._scheduled) != n
+        self._operations = tuple(e[3] for e in self._scheduled)
+        if any(f is op for f in self.force_operations):
+            self.force_operations = [f for f in self.force_operations if f is not op]
+            self._forces_valid = False
+            found = True
+        if not found:
+            raise ConfigError(
+                "operation", type(op).__name__, "an operation added to this simulation"
+            )
+
+    @property
+    def operations(self) -> tuple[Operation, ...]:
+        """The post-step operations in the order they run (read-only: use
+        :meth:`add` and :meth:`remove`)."""
+        return self._operations
 
     @property
     def time(self) -> float:
