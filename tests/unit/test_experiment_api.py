@@ -117,3 +117,19 @@ def test_trigger_period_and_phase(fluid_sim_factory):
     assert [s for s, _ in log] == [1, 4, 7]
     with pytest.raises(VrheoError, match="phase"):
         Trigger(3, phase=3)
+
+
+def test_remove_takes_an_operation_out_of_the_loop(fluid_sim_factory):
+    sim = fluid_sim_factory(edge=2.0)
+    log: list = []
+    probe = _Probe(log, "p", "sampler")
+    sim.add(probe)
+    sim.run(2)
+    sim.remove(probe)
+    sim.run(2)
+    assert [s for s, _ in log] == [1, 2]
+    assert sim.operations == ()
+    with pytest.raises(VrheoError, match="an operation added"):
+        sim.remove(probe)
+    with pytest.raises(AttributeError):
+        sim.operations.append(probe)  # read-only: use add and remove
