@@ -15,7 +15,8 @@ On short or slowly decorrelating series this estimate is optimistic: the
 sample autocorrelation is biased low by the subtracted mean, pymbar stops
 summing it at its first zero crossing, and a slow component of small amplitude
 is cut off there. ``mean_with_error(method=...)`` therefore offers two more
-estimators of the same ``sem`` (the mean is the same for all):
+estimators of the same ``sem`` (the mean is the same for all); the default,
+used for every error bar vrheo reports, is ``"conservative"``:
 
 * ``"blocks"``: Flyvbjerg-Petersen blocking (Flyvbjerg & Petersen 1989,
   J. Chem. Phys. 91, 461), ``block_sem``;
@@ -223,7 +224,7 @@ def mean_with_error(
     nskip: int = 1,
     max_discard: float = 0.5,
     min_n_eff: float = 10.0,
-    method: str = "pymbar",
+    method: str = "conservative",
 ) -> MeanWithError:
     """Mean and standard error of a correlated time series.
 
@@ -241,9 +242,10 @@ def mean_with_error(
             uncorrelated samples remain: the error bar is then unreliable.
         method: the error estimator, one of :data:`METHODS`: ``"pymbar"``
             (pymbar's statistical inefficiency), ``"blocks"``
-            (:func:`block_sem`) or ``"conservative"`` (the largest of the
-            bias-corrected pymbar, :func:`windowed_sem` and :func:`block_sem`
-            estimates). The equilibration detection, ``t0`` and the mean do
+            (:func:`block_sem`) or ``"conservative"`` (the default: the
+            largest of the bias-corrected pymbar, :func:`windowed_sem` and
+            :func:`block_sem` estimates; its 1-sigma interval covers 68 % from
+            about 20 effectively independent samples, docs/validation.md). The equilibration detection, ``t0`` and the mean do
             not depend on it.
 
     Returns:
