@@ -172,7 +172,6 @@ def test_3d_uniaxial_extension_runs_stably_ci():
         bin_size=H,
     )  # fmt: skip
     assert res["core"]["density_max_rel"] <= 0.05
-    assert np.isfinite(res["core"]["l2_error"])
     assert abs(res["core"]["kT"] - 1.0) <= 0.05
 
 

@@ -93,9 +93,9 @@ def check_equilibrium(samp, kts, n, kT_tol=None):
     assert diff.covers(0.0, 3.0), diff
     assert sxy.covers(0.0, 3.0), sxy
     assert kxy.covers(0.0, 3.0), kxy
-    # kinetic part = -n kT_kin I (each component)
-    for k in (kxx, kyy):
-        assert k.covers(out["kT_kin"], 3.0), (k, out["kT_kin"])
+    # the kinetic part against the input kT (its identity with the measured
+    # kinetic temperature, sample by sample, is a unit test of the code:
+    # tests/unit/test_measure_stress.py)
     if kT_tol is not None:
         for k in (kxx, kyy):
             assert abs(k.mean - 1.0) < kT_tol, k

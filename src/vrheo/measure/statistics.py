@@ -245,8 +245,9 @@ def mean_with_error(
             (:func:`block_sem`) or ``"conservative"`` (the default: the
             largest of the bias-corrected pymbar, :func:`windowed_sem` and
             :func:`block_sem` estimates; its 1-sigma interval covers 68 % from
-            about 20 effectively independent samples, docs/validation.md). The equilibration detection, ``t0`` and the mean do
-            not depend on it.
+            about 20 effectively independent samples, docs/validation.md).
+            The equilibration detection, ``t0`` and the mean do not depend on
+            it.
 
     Returns:
         ``MeanWithError`` with ``sem = sqrt(g Var/n)`` over ``a[t0:]``.
