@@ -235,7 +235,7 @@ class Recorder:
         self.rows.append(row)
         if st.step <= self.start:
             return
-        self.slabs.accumulate(st, sums)
+        self.slabs.accumulate(st, sums, vbar)
         self.map.accumulate(st.pos, st.vel, st.mass, mob)
 
     def _chain_sample(self, sim: Simulation) -> list[float]:

@@ -28,7 +28,6 @@ from .stress import (
     BinGrid,
     StreamingFn,
     ik_stress_sums,
-    peculiar_velocity,
     total_stress,
 )
 
@@ -120,13 +119,17 @@ class SlabProfile:
             sums = ik_stress_sums(sim, self.grid, self.streaming, self.bonded)
         self.accumulate(st, sums)
 
-    def accumulate(self, st, sums: np.ndarray | None = None) -> None:
+    def accumulate(
+        self, st, sums: np.ndarray | None = None, vbar: np.ndarray | None = None
+    ) -> None:
         """Add one sample of the state ``st``.
 
         ``sums`` are this step's IK sums on this profile's grid
         (``ik_stress_sums``, (n_bins, N_PARTS, 3, 3)), computed by the caller
         when it needs them for something else too (the experiment recorder
         sums them into the region stress); None: no stress this sample.
+        ``vbar``: the streaming field at ``st.pos`` when the caller has it
+        already (else it is evaluated here).
         """
         assert self.grid is not None, "attach the profile first"
         inside, idx = self._slab_index(st.pos)
@@ -149,7 +152,9 @@ class SlabProfile:
             self._vel_series.append(mean_v)
         D = self.dim
         if self.streaming is not None:
-            vp = peculiar_velocity(st.vel, st.pos, self.streaming)[inside]
+            if vbar is None:
+                vbar = np.asarray(self.streaming(st.pos), dtype=np.float64)
+            vp = (st.vel - vbar)[inside]
         else:  # raw second moment; the slab mean is removed in `temperature`
             vp = v
         mv2 = (m[:, None] * vp[:, :D] ** 2).sum(axis=1)
