@@ -8,11 +8,15 @@ import numpy as np
 import pytest
 
 from tests.conftest import make_fluid_sim
+from vrheo.measure.statistics import mean_with_error
 from vrheo.measure.thermo import kinetic_temperature
+
+from .checks import check_close
+from .checks import seed as run_seed
 
 
 def run_equilibrium(dim, noise, steps, sample_every, edge):
-    sim = make_fluid_sim(dim=dim, edge=edge, dt=None, seed=21, noise=noise)
+    sim = make_fluid_sim(dim=dim, edge=edge, dt=None, seed=run_seed(21), noise=noise)
     sim.run(steps // 5)  # relax the lattice
     st = sim.state
     # the smallest wavevectors of the box: (1,0,0), (0,1,0), (1,1,0) 2 pi / L
@@ -31,12 +35,9 @@ def run_equilibrium(dim, noise, steps, sample_every, edge):
 def test_equipartition_and_uniform_density(dim, edge, steps, noise):
     sim, kts, sk = run_equilibrium(dim, noise, steps, 20, edge)
     kT = sim.fluid.kT
-    mean = kts.mean()
-    # samples 20 steps apart are nearly independent for this observable
-    sem = kts.std(ddof=1) / np.sqrt(len(kts))
-    print(f"{dim}D {noise}: kT_kin = {mean:.4f} +- {sem:.4f} (target {kT})")
-    assert abs(mean - kT) < 0.02 * kT
-    assert abs(mean - kT) < 4 * sem + 0.005
+    est = mean_with_error(kts, equilibrate=False)
+    print(f"{dim}D {noise}: kT_kin = {est} (target {kT})")
+    check_close(f"{dim}D {noise} kT_kin/kT", est.scaled(1 / kT), 1.0, max_tol=0.02)
     # density uniform to the expected fluctuation: the long-wavelength static
     # structure factor S(k -> 0) = kT/(m c^2) (isothermal compressibility of a
     # fluid of sound speed c); a random (Poisson) arrangement would give S = 1

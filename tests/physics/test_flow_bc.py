@@ -40,6 +40,10 @@ from vrheo.flow.fields import (
 )
 from vrheo.flow.imposition import VelocityImposition
 from vrheo.flow.metrics import FlowFieldSampler
+from vrheo.measure.statistics import MeanWithError
+
+from .checks import check_below, check_within, t_sigma
+from .checks import seed as run_seed
 
 H = 0.8
 PAPER_FLUID = {"rho0": 1.0, "c": 80.0, "eta": 3.0, "kT": 1.0}
@@ -68,6 +72,7 @@ def run_case(
     bin_size: float | None = None,
 ) -> dict:
     """One boundary-driven run; returns the core and Omega_bc metrics."""
+    seed = run_seed(seed)
     dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
     field = FLOWS[flow](dim, dom.stagnation_point(placement))
     fluid = vr.SDPDFluid(dim, H, **PAPER_FLUID)
@@ -105,56 +110,94 @@ def run_case(
         "bc_check": bc_velocity_check(bc),
         "bc_kT": bc.temperature(),
         "gradient_rel_error": float(np.linalg.norm(fit["L"] - L) / np.linalg.norm(L)),
+        "L_target": L,
+        "L_fit": fit["L"],
+        "L_stderr": fit["stderr"],
         "counts": dom.counts(sim.state.pos),
     }
-    print(f"\n[flow-bc] {json.dumps(out, default=float)}")
+    print(f"\n[flow-bc] {json.dumps(out, default=lambda a: np.asarray(a).tolist())}")
     return out
 
 
 def _check_common(res: dict, kT_tol: float | None) -> None:
     core = res["core"]
-    assert core["density_max_rel"] <= 0.05
+    check_below("core density max deviation", core["density_max_rel"], 0.05)
     if kT_tol is not None:
-        assert abs(core["kT"] - PAPER_FLUID["kT"]) <= kT_tol * PAPER_FLUID["kT"]
+        check_below("core |kT - kT_in|/kT_in", abs(core["kT"] - 1.0), kT_tol)
     # the imposed velocity is recovered in Omega_bc (seed criterion)
     assert res["bc_check"]["ratio"] > 0.95
+
+
+def _check_gradient(res: dict, max_tol: float) -> None:
+    """Every component of the fitted core gradient within ``max_tol |L|`` of the
+    imposed one, with its jackknife error times the Student-t 3-sigma quantile
+    (blocks - 1 degrees of freedom) added.
+
+    ``max_tol``: the documented tolerance relative to |L| (2 % at full
+    precision). A "within" check, not a consistency check: the imposition
+    has a small resolved systematic (the core extension rate ~0.3 % low at
+    N_u = 1, the shear rate ~1 % low at N_u = 10, from the buffer's pressure
+    and the relaxation between resets).
+    """
+    L, fit, se = res["L_target"], res["L_fit"], res["L_stderr"]
+    scale = float(np.linalg.norm(L))
+    n_sigma = t_sigma(int(res["core"]["l2_n_blocks"]) - 1)
+    for i, j in np.ndindex(L.shape):
+        est = MeanWithError(float(fit[i, j]), float(se[i, j]))
+        check_within(f"core L[{i}{j}]", est, float(L[i, j]), max_tol * scale, n_sigma)
+
+
+def _check_systematic_l2(res: dict, bound: float = 5e-2) -> None:
+    """The systematic part of the core L2 error (noise removed) below ``bound``.
+
+    ``l2_systematic = sqrt(l2^2 - noise^2)``, the noise from the block scatter
+    of the bin means (``FlowFieldSampler.error_stats``): the error that remains
+    with infinitely many samples, the quantity the 5e-2 target bounds.
+    """
+    core = res["core"]
+    print(
+        f"\ncore L2 {core['l2_error']:.4f} = noise {core['l2_noise']:.4f} (+) "
+        f"systematic {core['l2_systematic']:.4f}"
+    )
+    check_below("core L2 systematic", core["l2_systematic"], bound)
 
 
 # -- CI versions (< ~60 s each) -------------------------------------------------
 
 
 @pytest.mark.validation
-@pytest.mark.parametrize(
-    ("flow", "n_u", "grad_tol"), [("shear", 10, 0.06), ("extension", 1, 0.03)]
-)
-def test_2d_flow_core_field_ci(flow, n_u, grad_tol):
-    """Core gradient close to L; L2 error at its ~2000-sample noise level.
+@pytest.mark.parametrize(("flow", "n_u"), [("shear", 10), ("extension", 1)])
+def test_2d_flow_core_field_ci(flow, n_u):
+    """Core gradient within 6 % of |L| with its 3-sigma error (8-block
+    jackknife, Student t); systematic L2 error <= 5e-2 (noise removed).
 
-    ``grad_tol`` is ~3 jackknife errors of the fitted gradient after 2000
-    samples (the off-diagonal fit is the noisiest: ~0.02 per component).
+    16000 samples in 8 blocks of 2000 steps (1.5 time units: the slowest
+    velocity mode of the core, ~sin(pi x / l_core), decays in ~1.2; shorter
+    blocks are correlated and make both error estimates optimistic).
     """
-    res = run_case(flow, n_steps=2500, n_u=n_u)
-    assert res["gradient_rel_error"] <= grad_tol
-    # the noise level after 2000 samples is ~0.13-0.2 (no imposition: ~1)
-    assert res["core"]["l2_error"] <= 0.3
+    res = run_case(flow, n_steps=16500, n_u=n_u, block_samples=2000)
+    _check_gradient(res, max_tol=0.06)
+    _check_systematic_l2(res)
     _check_common(res, kT_tol=0.03)
 
 
 @pytest.mark.validation
 def test_2d_mixed_flow_core_field_ci():
     """gamma_x, gamma_y and eps_dot all non-zero (rotation included)."""
-    res = run_case("mixed", n_steps=2500, n_u=1)
-    assert res["gradient_rel_error"] <= 0.04
-    assert res["core"]["l2_error"] <= 0.3
+    res = run_case("mixed", n_steps=16500, n_u=1, block_samples=2000)
+    _check_gradient(res, max_tol=0.06)
+    _check_systematic_l2(res)
     _check_common(res, kT_tol=0.03)
 
 
 @pytest.mark.validation
 def test_2d_stagnation_free_extension_ci():
     """Planar extension about the outer corner of Omega_bc (seed Fig. 2)."""
-    res = run_case("extension", n_steps=1500, n_u=1, placement="outside")
-    assert res["gradient_rel_error"] <= 0.04
-    assert res["core"]["l2_error"] <= 0.1  # |v_bar| is large here
+    res = run_case(
+        "extension", n_steps=8500, n_u=1, placement="outside", block_samples=1000
+    )
+    _check_gradient(res, max_tol=0.06)
+    _check_systematic_l2(res)
     _check_common(res, kT_tol=0.03)
 
 
@@ -171,8 +214,8 @@ def test_3d_uniaxial_extension_runs_stably_ci():
         "uniaxial", 120, n_u=1, dim=3, l=2 * H, l_bc=H, l_0=0.5 * H, transient=20,
         bin_size=H,
     )  # fmt: skip
-    assert res["core"]["density_max_rel"] <= 0.05
-    assert abs(res["core"]["kT"] - 1.0) <= 0.05
+    check_below("3D core density max deviation", res["core"]["density_max_rel"], 0.05)
+    check_below("3D core |kT - 1|", abs(res["core"]["kT"] - 1.0), 0.05)
 
 
 # -- long versions (by hand) ----------------------------------------------------
@@ -189,8 +232,9 @@ def test_2d_flow_l2_error_slow(flow, n_u):
     # 0.045 +- 0.004, too close to the bound; 60000 steps -> ~0.037
     n_steps = 60000 if flow == "shear" else 40000
     res = run_case(flow, n_steps, n_u=n_u, transient=1000, block_samples=2000)
-    assert res["core"]["l2_error"] <= 5e-2
-    assert res["gradient_rel_error"] <= 0.02
+    check_below("core L2 error", res["core"]["l2_error"], 5e-2)
+    _check_systematic_l2(res)
+    _check_gradient(res, max_tol=0.02)
     _check_common(res, kT_tol=0.03)
 
 

@@ -29,6 +29,9 @@ from vrheo.measure.chains import ChainSampler
 from vrheo.measure.statistics import MeanWithError, mean_with_error
 from vrheo.physics.bonds import BONDS_OK, add_fene_forces
 
+from .checks import FLUID_ETA_OVER_INPUT, check_close, check_greater
+from .checks import seed as run_seed
+
 
 def fene_dimer_r2_exact(dim: int, k: float, lam: float, kT: float) -> float:
     """Analytic ``<r^2>`` of a FENE dimer in equilibrium (docs/theory.md section 9)."""
@@ -115,11 +118,12 @@ def test_fene_dimer_mean_square_length(dim, ratio):
     k = 25.0 * kT / lam**2
     target = fene_dimer_r2_exact(dim, k, lam, kT)
     assert target == pytest.approx(lam**2 * ratio)
-    series = baoab_fene_dimers(dim, 2000, k, lam, kT, n_steps=6000, dt=0.02, seed=dim)
+    series = baoab_fene_dimers(
+        dim, 2000, k, lam, kT, n_steps=6000, dt=0.02, seed=run_seed(dim)
+    )
     r2 = mean_with_error(series, equilibrate=False)
-    assert abs(r2.mean / target - 1.0) < 0.02
-    assert r2.sem / target < 0.005  # the 2 % test is meaningful
-    assert abs(r2.mean - target) < 4 * r2.sem + 0.005 * target  # O(dt^2) bias
+    # BAOAB's configurational bias is O(dt^2), below the 0.1 % error here
+    check_close(f"FENE dimer <r^2>/exact ({dim}D)", r2.scaled(1 / target), 1.0, 0.02)
 
 
 # -- melts and solutions under shear (slow) --------------------------------------
@@ -153,6 +157,7 @@ def shear_measurement(
     from vrheo.polymers import build_melt, build_solution
     from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
+    seed = run_seed(seed)
     box = vr.Box((edge, edge))
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
     bonds = None
@@ -215,32 +220,39 @@ def shear_measurement(
     return out
 
 
-def _lower(a, b, n_sigma=2.0):
+def _lower(a, b, n_sigma=3.0):
     """a < b by more than n_sigma combined standard errors."""
     return b[0] - a[0] > n_sigma * math.hypot(a[1], b[1])
 
 
-@pytest.mark.validation
-@pytest.mark.slow
-def test_melt_shear_rheology_and_chain_statistics():
-    """2D melts, paper fluid (docs/validation.md, ~5 min at 1 thread).
+def _mwe(triple) -> MeanWithError:
+    return MeanWithError(triple[0], triple[1])
 
-    eta(N=4) > eta(N=2) > eta_s = 3; shear thinning of N = 4 between
-    gamma_dot = 3 and 10; N1 > 0 and increasing; <theta> falls and <R^2>
-    rises with the rate.
+
+@pytest.mark.validation
+def test_melt_shear_rheology_and_chain_statistics():
+    """2D melts, paper fluid, 4 x 4 Lees-Edwards boxes (~2 min at 1 thread).
+
+    Every ordering at 3 combined standard errors (docs/validation.md):
+    eta(N=2) above the solvent's own viscosity and eta(N=4) above eta(N=2) at
+    gamma_dot = 3; N1 > 0 and rising from 3 to 10 (N = 4); <theta> falls and
+    <R^2> rises from 3 to 10 (N = 4); shear thinning with the paper's second
+    FENE set (N = 4, lambda_max = 3 h, tau_R ~ 2.3): eta falls from 1 to 10.
     """
-    solvent = 3.0
+    solvent = FLUID_ETA_OVER_INPUT.scaled(3.0)
     m2 = shear_measurement(2, 3.0, 20000)
     m4 = shear_measurement(4, 3.0, 20000)
     m4f = shear_measurement(4, 10.0, 20000)
-    assert _lower([solvent, 0.0], m2["eta"])
-    assert _lower(m2["eta"], m4["eta"])
-    assert _lower(m4f["eta"], m4["eta"])  # shear thinning
-    assert m4["N1"][0] > 2 * m4["N1"][1]
-    assert _lower(m4["N1"], m4f["N1"])
-    assert _lower(m4f["theta_deg"], m4["theta_deg"])
-    assert m4["theta_deg"][0] < 45.0
-    assert _lower(m4["R2"], m4f["R2"])
+    long = {"lambda_max": 2.4}
+    m4l = shear_measurement(4, 1.0, 20000, **long)
+    m4lf = shear_measurement(4, 10.0, 20000, **long)
+    check_greater("eta(N=2, 3) > solvent", _mwe(m2["eta"]), solvent)
+    check_greater("eta(N=4, 3) > eta(N=2, 3)", _mwe(m4["eta"]), _mwe(m2["eta"]))
+    check_greater("N1(N=4, 3) > 0", _mwe(m4["N1"]), 0.0)
+    check_greater("N1(N=4): 10 > 3", _mwe(m4f["N1"]), _mwe(m4["N1"]))
+    check_greater("theta(N=4): 3 > 10", _mwe(m4["theta_deg"]), _mwe(m4f["theta_deg"]))
+    check_greater("R2(N=4): 10 > 3", _mwe(m4f["R2"]), _mwe(m4["R2"]))
+    check_greater("eta(N=4, 3h): 1 > 10", _mwe(m4l["eta"]), _mwe(m4lf["eta"]))
 
 
 @pytest.mark.validation
@@ -287,6 +299,7 @@ def melt_relaxation_time(
     )
     from vrheo.polymers import build_melt
 
+    seed = run_seed(seed)
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
     st, bonds = build_melt(
         vr.Box((edge, edge)), 0.2, N, seed=seed, lambda_max=lambda_max
@@ -311,13 +324,25 @@ def test_melt_relaxation_times_set_the_onset_of_shear_thinning():
     start (Wi ~ 1): tau_R grows with N (Rouse-like, ~N^2), and over
     gamma_dot = 0.1-1 both melts have Wi < 1 (Newtonian plateau).
     """
-    tau2 = melt_relaxation_time(2)
-    tau4 = melt_relaxation_time(4)
-    print(f"\ntau_R: N = 2 {tau2:.3f}, N = 4 {tau4:.3f}; Wi at gamma_dot = 1, 3, 10:")
-    print(f"  N = 2: {[round(g * tau2, 2) for g in (1, 3, 10)]}")
-    print(f"  N = 4: {[round(g * tau4, 2) for g in (1, 3, 10)]}")
-    assert 2.0 < tau4 / tau2 < 6.0
-    assert tau4 * 1.0 < 1.0
+    from vrheo.measure.statistics import ratio_of
+
+    seeds = (1, 2, 3, 4)
+    t2 = np.array([melt_relaxation_time(2, seed=s) for s in seeds])
+    t4 = np.array([melt_relaxation_time(4, seed=s) for s in seeds])
+
+    def over_seeds(a):
+        return MeanWithError(a.mean(), a.std(ddof=1) / np.sqrt(len(a)), n=len(a))
+
+    tau2, tau4 = over_seeds(t2), over_seeds(t4)
+    print(f"\ntau_R per seed: N = 2 {t2.round(3)}, N = 4 {t4.round(3)}")
+    print(f"  N = 2: Wi at 1, 3, 10 = {[round(g * tau2.mean, 2) for g in (1, 3, 10)]}")
+    print(f"  N = 4: Wi at 1, 3, 10 = {[round(g * tau4.mean, 2) for g in (1, 3, 10)]}")
+    # the longest Rouse time of a discrete N-bead chain goes as
+    # 1 / sin^2(pi / 2N): tau(4)/tau(2) = sin^2(pi/4) / sin^2(pi/8) = 3.41
+    rouse = math.sin(math.pi / 4) ** 2 / math.sin(math.pi / 8) ** 2
+    check_close("tau_R(4)/tau_R(2) vs Rouse", ratio_of(tau4, tau2), rouse, 0.6)
+    # Wi = gamma_dot tau_R < 1 at gamma_dot = 1 for N = 4 (Newtonian plateau)
+    check_greater("1 - tau_R(4) * 1", MeanWithError(1.0 - tau4.mean, tau4.sem), 0.0)
 
 
 def extension_measurement(

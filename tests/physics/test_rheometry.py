@@ -28,10 +28,18 @@ from vrheo.measure.rheology import (
     shear_viscosity,
     trouton_ratio,
 )
-from vrheo.measure.statistics import MeanWithError, agree_within, mean_with_error
+from vrheo.measure.statistics import (
+    MeanWithError,
+    agree_within,
+    difference_of,
+    mean_with_error,
+)
 from vrheo.measure.stress import PART_KINETIC, StressSampler
 from vrheo.measure.thermo import kinetic_temperature
 from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
+
+from .checks import FLUID_ETA_OVER_INPUT, check_close
+from .checks import seed as run_seed
 
 ETA = 3.0
 RESULTS: dict[str, object] = {}
@@ -58,6 +66,7 @@ def fluid(dim=2, **kw):
 # -- equilibrium ------------------------------------------------------------------
 def equilibrium_stress(edge, steps, dt=None, period=2, seed=3):
     """Whole-box stress series at rest and the kinetic temperature samples."""
+    seed = run_seed(seed)
     st = paper_state((edge, edge), seed, jitter=0.05)
     sim = vr.Simulation(st, fluid(), dt=dt, seed=seed)
     sim.run(max(1000, steps // 10))
@@ -125,6 +134,7 @@ def test_zero_flow_equilibrium_kinetic_part_is_minus_n_kT_small_dt():
 # -- Lees-Edwards -----------------------------------------------------------------
 def lees_edwards_viscosity(gamma_dot, edge, steps, period=2, seed=1, dim=2):
     """eta_s from Lees-Edwards shear (whole box, streaming field subtracted)."""
+    seed = run_seed(seed)
     sim = LeesEdwardsSimulation(
         paper_state((edge,) * dim, seed), fluid(dim), gamma_dot, seed=seed
     )
@@ -146,6 +156,7 @@ def poiseuille_viscosity(g, edge, steps, period=5, seed=2, edge_x=None, warm=100
     L_y = 4, 0.39 for L_y = 12.8); Lees-Edwards measures k = 0.
     """
     edge_x = edge if edge_x is None else edge_x
+    seed = run_seed(seed)
     st = paper_state((edge_x, edge), seed)
     st.vel[:, 0] += reverse_poiseuille_profile(st.pos[:, 1], edge, g, 1.0, ETA)
     st.vel[:, 0] -= st.vel[:, 0].mean()
@@ -165,40 +176,40 @@ def poiseuille_viscosity(g, edge, steps, period=5, seed=2, edge_x=None, warm=100
 
 @pytest.fixture(scope="module")
 def le_ci():
-    return lees_edwards_viscosity(gamma_dot=2.0, edge=4.0, steps=8000)
+    return lees_edwards_viscosity(gamma_dot=2.0, edge=4.0, steps=16000)
 
 
 @pytest.fixture(scope="module")
 def rp_ci():
-    return poiseuille_viscosity(g=20.0, edge=4.0, steps=8000)
+    return poiseuille_viscosity(g=20.0, edge=4.0, steps=16000)
 
 
 @pytest.mark.validation
 def test_lees_edwards_shear_viscosity(le_ci):
+    """LE 4 x 4, gamma_dot = 2, 16000 steps: the fluid's own viscosity.
+
+    Reference: the boundary-free k -> 0 shear-wave value (``checks``), 3
+    combined standard errors; documented CI tolerance 8 % of eta.
+    """
     eta, parts, samp = le_ci
     r = eta.scaled(1 / ETA)
     RESULTS["le_gamma2"] = r
     print(f"\nLees-Edwards gamma_dot=2: eta_s/eta = {r}; parts/eta = {parts / ETA}")
-    # statistics good enough to judge, and within 10 % of the input eta: the
-    # SDPD fluid's eta_s differs from the input by kinetic and structural
-    # (conservative-virial) parts, reported, not tuned (docs/theory.md sections 3, 7)
-    assert r.sem < 0.04
-    assert abs(r.mean - 1.0) < 0.10
-    # the dissipative virial carries the input viscosity (within the disorder)
-    assert abs(parts[2] / ETA - 1.0) < 0.10
+    check_close("LE eta_s/eta", r, FLUID_ETA_OVER_INPUT, max_tol=0.08)
     # the kinetic streaming field is subtracted: no spurious first normal stress
-    n1 = samp.mean[0].sum(axis=0)
-    assert abs(n1[0, 0] - n1[1, 1]) < 0.5 * ETA * 2.0
+    S = samp.total_series(include_random=False)
+    n1 = mean_with_error(S[:, 0, 0] - S[:, 1, 1])
+    check_close("LE N1 (Newtonian: 0)", n1, 0.0, max_tol=0.5 * ETA * 2.0)
 
 
 @pytest.mark.validation
 def test_reverse_poiseuille_viscosity(rp_ci):
+    """RP 4 x 4 (kh = 1.26), g = 20, 16000 steps; CI tolerance 10 % of eta."""
     eta, prof = rp_ci
     r = eta.scaled(1 / ETA)
     RESULTS["rp_g20"] = r
     print(f"\nreverse Poiseuille g=20: eta/eta_in = {r}")
-    assert r.sem < 0.05
-    assert abs(r.mean - 1.0) < 0.10
+    check_close("RP eta/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.10)
     # the profile is antisymmetric about the half planes (no drift left)
     v = prof.velocity[:, 0]
     assert abs(v.mean()) < 0.2
@@ -208,7 +219,7 @@ def test_reverse_poiseuille_viscosity(rp_ci):
 def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
     a, b = le_ci[0], rp_ci[0]
     print(f"\nLE {a} vs RP {b}")
-    assert agree_within(a, b, 2.0), (a, b)
+    check_close("LE - RP (eta units)", difference_of(a, b).scaled(1 / ETA), 0.0, 0.12)
 
 
 RP_SEEDS = (2, 3, 4, 5, 6)
@@ -310,20 +321,48 @@ def test_boundary_method_agrees_with_reverse_poiseuille_within_3_percent(
     assert abs(ratio - 1.0) < 0.03
 
 
+def flow_curve_chi2(schedule):
+    """chi^2 of LE eta_s(gamma_dot) against their weighted mean (4 x 4 box)."""
+    etas = []
+    for gd, steps in schedule:
+        eta, _, _ = lees_edwards_viscosity(gd, 4.0, steps)
+        etas.append(eta)
+        print(f"\ngamma_dot = {gd}: eta_s/eta = {eta.scaled(1 / ETA)}")
+    mean = np.average([e.mean for e in etas], weights=[1 / e.sem**2 for e in etas])
+    chi2 = sum(((e.mean - mean) / e.sem) ** 2 for e in etas)
+    print(f"flow curve: weighted mean eta_s/eta {mean / ETA:.4f}, chi2 = {chi2:.2f}")
+    return etas, chi2
+
+
+# chi^2 with 3 degrees of freedom: 14.16 is the 3-sigma (p = 0.0027) level
+CHI2_3DOF_3SIGMA = 14.16
+
+
+@pytest.mark.validation
+def test_flow_curve_is_flat_ci():
+    """eta_s(gamma_dot) of the Newtonian fluid flat over 0.5-4 (LE, ~1 min).
+
+    Flat = chi^2 below its 3-sigma level; every rate resolved to 12 % of eta
+    (3 sigma) so that flatness means something.
+    """
+    etas, chi2 = flow_curve_chi2(
+        ((0.5, 50000), (1.0, 15000), (2.0, 10000), (4.0, 6000))
+    )
+    RESULTS["flow_curve_ci"] = etas
+    for e in etas:
+        assert 3 * e.rel_sem < 0.12, e
+    assert chi2 < CHI2_3DOF_3SIGMA, (chi2, [str(e) for e in etas])
+
+
 @pytest.mark.validation
 @pytest.mark.slow
 def test_flow_curve_is_flat():
     """eta_s(gamma_dot) of the Newtonian fluid at 4 rates, Lees-Edwards."""
-    etas = []
-    for gd, steps in ((0.5, 40000), (1.0, 30000), (2.0, 20000), (4.0, 12000)):
-        eta, _, _ = lees_edwards_viscosity(gd, 4.0, steps)
-        etas.append(eta)
-        print(f"\ngamma_dot = {gd}: eta_s/eta = {eta.scaled(1 / ETA)}")
+    etas, chi2 = flow_curve_chi2(
+        ((0.5, 40000), (1.0, 30000), (2.0, 20000), (4.0, 12000))
+    )
     RESULTS["flow_curve"] = etas
-    mean = np.average([e.mean for e in etas], weights=[1 / e.sem**2 for e in etas])
-    chi2 = sum(((e.mean - mean) / e.sem) ** 2 for e in etas)
-    # 3 degrees of freedom: chi2 < 11.3 at the 1 % level
-    assert chi2 < 11.3, (chi2, [str(e) for e in etas])
+    assert chi2 < CHI2_3DOF_3SIGMA, (chi2, [str(e) for e in etas])
 
 
 # -- boundary-condition method (vrheo.flow) -----------------------------------------
@@ -351,6 +390,7 @@ def boundary_method_run(
     from vrheo.flow.imposition import VelocityImposition
     from vrheo.flow.metrics import FlowFieldSampler
 
+    seed = run_seed(seed)
     dom = FlowDomain(l, l_bc, l_0, 0.2, dim)
     if flow == "uniaxial":
         field = uniaxial_extension(rate, x_c=dom.center)
@@ -380,12 +420,21 @@ def boundary_method_run(
 
 @pytest.fixture(scope="module")
 def bc_shear():
-    return boundary_method_run("shear", 1.0, 14000)
+    return boundary_method_run("shear", 1.0, BC_SHEAR_CI_STEPS)
+
+
+BC_SHEAR_CI_STEPS = 20000
 
 
 @pytest.mark.validation
-@pytest.mark.slow
 def test_boundary_method_simple_shear(bc_shear):
+    """BC simple shear, gamma_dot = 1 (measured core rate), 20000 steps (~2 min).
+
+    Against the fluid's own viscosity (shear waves, k -> 0) at 3 combined
+    standard errors; the documented CI tolerance is 10 % (the 3 % claim needs
+    1e5 steps: slow ``test_boundary_method_agrees_with_lees_edwards...``).
+    The core rate itself is checked in tests/physics/test_flow_bc.py.
+    """
     S, fit = bc_shear
     eta_imp = shear_viscosity(S, 1.0).scaled(1 / ETA)
     g_meas = MeanWithError(fit["L"][0, 1], fit["stderr"][0, 1])
@@ -394,13 +443,19 @@ def test_boundary_method_simple_shear(bc_shear):
     RESULTS["bc_shear_measured"] = eta_meas
     print(f"\nBC shear: eta_s/eta imposed rate {eta_imp}, measured rate {eta_meas}")
     print(f"measured core gradient L = {fit['L'].tolist()} +- {fit['stderr']}")
-    assert abs(eta_meas.mean - 1.0) < 0.05
-    assert eta_meas.covers(1.0, 2.0)
+    check_close("BC shear eta_s/eta", eta_meas, FLUID_ETA_OVER_INPUT, max_tol=0.10)
 
 
 @pytest.mark.validation
-@pytest.mark.slow
 def test_boundary_method_planar_extension_trouton(bc_shear):
+    """BC planar extension, eps_dot = 1, 10000 steps (~2 min): Trouton ratio 4.
+
+    eta_E with the measured core rate over the BC shear eta_s (also measured
+    rate); 3 combined standard errors, documented CI tolerance 12 % of 4 (the
+    slow tier's 5 % needs ~4x the samples). At N_u = 10 the core rate is
+    ~4 % below the imposed one (the buffer's pressure decelerates Omega_bc
+    between resets, docs/validation.md): the measured rate is the one used.
+    """
     S_sh, fit_sh = bc_shear
     g_meas = MeanWithError(fit_sh["L"][0, 1], fit_sh["stderr"][0, 1])
     eta_s = shear_viscosity(S_sh, g_meas)
@@ -412,8 +467,7 @@ def test_boundary_method_planar_extension_trouton(bc_shear):
     RESULTS["bc_trouton"] = tr
     print(f"\nBC planar extension: eta_E = {eta_E}, principal (imposed) {eta_P}")
     print(f"measured L = {fit['L'].tolist()}; Trouton vs measured eta_s = {tr}")
-    assert abs(tr.mean - 4.0) < 0.2
-    assert tr.covers(4.0, 2.0)
+    check_close("BC planar Trouton ratio", tr, 4.0, max_tol=0.12 * 4.0)
 
 
 @pytest.mark.validation

@@ -20,10 +20,14 @@ from vrheo.measure.correlation import (
     fit_decay_rate,
     transverse_viscosity,
 )
+from vrheo.measure.statistics import MeanWithError
+
+from .checks import FLUID_ETA_OVER_INPUT, check_below, check_close, t_sigma
+from .checks import seed as run_seed
 
 
 def shear_wave_rate(seed, edge=8.0, U=4.0, t_end=0.6, every=10):
-    sim = make_fluid_sim(dim=2, edge=edge, dt=None, seed=seed)
+    sim = make_fluid_sim(dim=2, edge=edge, dt=None, seed=run_seed(seed))
     sim.run(300)  # thermalise the lattice
     st = sim.state
     k = 2 * np.pi / edge
@@ -45,7 +49,7 @@ def shear_wave_rate(seed, edge=8.0, U=4.0, t_end=0.6, every=10):
 @pytest.mark.validation
 def test_shear_wave_decay_recovers_input_viscosity():
     amps = []
-    for seed in range(5):
+    for seed in range(24):
         a, dts, k = shear_wave_rate(seed)
         amps.append(a)
     amps = np.array(amps)
@@ -55,27 +59,59 @@ def test_shear_wave_decay_recovers_input_viscosity():
     err = nu_rep.std(ddof=1) / np.sqrt(len(nu_rep))
     eta = 1.0 * nu  # rho0 = 1
     print(f"shear wave kh = {k * 0.8:.3f}: eta = {eta:.3f} +- {err:.3f} (input 3)")
-    assert abs(eta - 3.0) < 0.10 * 3.0
-    assert err < 0.05 * 3.0
+    # the same quantity as the k -> 0 reference (kh = 0.63 read 1.038 +- 0.006
+    # with 320 replicas, docs/validation.md); CI tolerance 10 % of eta
+    est = MeanWithError(eta / 3.0, err / 3.0, n=len(nu_rep))
+    check_close(
+        "shear-wave eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.10,
+        n_sigma=t_sigma(len(nu_rep) - 1),
+    )  # fmt: skip
+
+
+def transverse_current_eta(steps, seed=3):
+    sim = make_fluid_sim(dim=2, edge=8.0, dt=None, seed=run_seed(seed))
+    sim.run(1000)
+    sampler = TransverseCurrentSampler(modes=(1, 2), period=10)
+    sim.add(sampler)
+    sim.run(steps)
+    res = transverse_viscosity(sampler, rho=1.0, kT=1.0, n_blocks=8)
+    for r in res:
+        print(
+            f"\nn={r.n} kh={r.k * 0.8:.3f}: eta = {r.eta:.3f} +- {r.eta_err:.3f}, "
+            f"<|j|^2>/NmkT = {r.c0_over_NmkT:.3f}"
+        )
+    return res[0]
+
+
+@pytest.mark.validation
+def test_transverse_current_autocorrelation_ci():
+    """Equilibrium transverse-current ACF, 8 x 8, 40000 steps (~2 min).
+
+    No flow at all: eta from the decay of the smallest-k mode against the
+    fluid's own viscosity at the Student-t (7 dof) 3-sigma quantile of
+    its 8-block jackknife error (CI precision: tolerance at
+    most 30 % of eta, the error being fundamental, ~sqrt(2/(nu k^2 T)));
+    the static <|j|^2> = N m kT within 5 %.
+    """
+    r1 = transverse_current_eta(40_000)
+    est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
+    check_close(
+        "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.3,
+        n_sigma=t_sigma(7),
+    )  # fmt: skip
+    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.05)
 
 
 @pytest.mark.validation
 @pytest.mark.slow
 def test_transverse_current_autocorrelation_recovers_eta():
-    sim = make_fluid_sim(dim=2, edge=8.0, dt=None, seed=3)
-    sim.run(1000)
-    sampler = TransverseCurrentSampler(modes=(1, 2), period=10)
-    sim.add(sampler)
-    sim.run(200_000)  # ~5 min on 2 cores; measured eta = 2.97 +- 0.25 (n = 1)
-    res = transverse_viscosity(sampler, rho=1.0, kT=1.0, n_blocks=8)
-    for r in res:
-        print(
-            f"n={r.n} kh={r.k * 0.8:.3f}: eta = {r.eta:.3f} +- {r.eta_err:.3f}, "
-            f"<|j|^2>/NmkT = {r.c0_over_NmkT:.3f}"
-        )
-    r1 = res[0]
-    assert abs(r1.eta - 3.0) < 0.10 * 3.0
-    assert abs(r1.c0_over_NmkT - 1.0) < 0.1
+    r1 = transverse_current_eta(200_000)  # ~5 min on 2 cores; 2.97 +- 0.25
+    est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
+    check_close(
+        "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.15,
+        n_sigma=t_sigma(7),
+    )  # fmt: skip
+    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.05)
 
 
 def shear_wave_viscosity(edge, n_rep, seed0=100):
@@ -113,5 +149,8 @@ def test_shear_wave_viscosity_extrapolated_to_zero_wavenumber():
         f"kh = {k4 * 0.8:.3f}: eta = {e4:.4f} +- {s4:.4f}; "
         f"k -> 0: eta_0 = {eta0:.4f} +- {err0:.4f} (eta_0/eta = {eta0 / 3:.4f})"
     )
-    assert abs(eta0 / 3.0 - 1.0) < 0.10
-    assert err0 / eta0 < 0.02
+    # the reference value of the CI tests (checks.FLUID_ETA_OVER_INPUT) is
+    # this measurement: a new run must reproduce it at 3 combined sigma
+    est = MeanWithError(eta0 / 3.0, err0 / 3.0)
+    check_close("shear waves k -> 0 eta/eta_in", est, FLUID_ETA_OVER_INPUT, 0.06)
+    check_below("shear waves k -> 0 relative error", err0 / eta0, 0.02)

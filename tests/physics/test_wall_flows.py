@@ -33,6 +33,8 @@ from vrheo.flow.walls import (
     freeze_walls,
 )
 
+from .checks import seed as run_seed
+
 H = 0.8
 
 
@@ -77,6 +79,7 @@ def wall_flow(case, steps, seed=1):
     else:  # open face: the same stagnation field, no wall
         xc[1] = y_w
     field = LinearFlow(np.array([[eps, 0.0], [0.0, -eps]]), x_c=xc[:2])
+    seed = run_seed(seed)
     st = dom.build(fluid, seed=seed)
     sim = vr.Simulation(st, fluid, dt=None, seed=seed, v_flow=eps * dom.lengths.max())
     if walls:

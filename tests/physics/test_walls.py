@@ -20,21 +20,35 @@ from vrheo.flow.walls import (
 )
 from vrheo.measure.profiles import SlabProfile
 from vrheo.measure.rheology import shear_viscosity
+from vrheo.measure.statistics import MeanWithError
 from vrheo.measure.stress import StressSampler
+
+from .checks import (
+    FLUID_ETA_OVER_INPUT,
+    check_below,
+    check_close,
+    check_within,
+    t_sigma,
+)
+from .checks import seed as run_seed
 
 LX, H, W = 4.0, 4.0, 1.0
 LY = H + 2 * W
 ETA = 3.0
 
 
-def channel(U=0.0, seed=1, equilibrate=500):
+def channel(U=0.0, seed=1, equilibrate=500, v_flow=None):
+    """The channel at rest (top wall velocity U); ``v_flow`` (default
+    max(U, 4)) is the flow speed the automatic time step allows for."""
+    seed = run_seed(seed)
     box = vr.Box((LX, LY))
     pos = vr.lattice_positions(box, 0.2)
     n = pos.shape[0]
     m = box.volume / n
     st = vr.State(box, pos, vr.maxwell_boltzmann(n, 2, 1.0, m, seed), mass=m)
     fl = vr.SDPDFluid(dim=2, h=0.8, eta=ETA, c=80.0, kT=1.0)
-    sim = vr.Simulation(st, fl, dt=None, seed=seed, v_flow=max(U, 4.0))
+    v_flow = max(U, 4.0) if v_flow is None else v_flow
+    sim = vr.Simulation(st, fl, dt=None, seed=seed, v_flow=v_flow)
     walls = channel_walls(box.lengths, W, top_velocity=(U, 0, 0))
     freeze_walls(sim, walls, equilibrate_steps=equilibrate)
     sim.add(WallReflection(walls))
@@ -68,8 +82,15 @@ def run_couette(U, steady, sample, seed=1):
 
 @pytest.mark.validation
 def test_couette_flow_between_walls():
-    U = 8.0  # gamma_dot = 2, Mach 0.1
-    sim, prof, ss, pen = run_couette(U, 6000, 15000)
+    """Walled Couette, gamma_dot = 4: linear profile, eta_s, slip (~1 min).
+
+    eta_s (stress over the fitted slope, core of the channel) against the
+    fluid's own viscosity at 3 combined standard errors, within 5 %.
+    """
+    # gamma_dot = 4 (Mach 0.2): twice the signal of gamma_dot = 2 over the same
+    # stress noise (the LE flow curve is flat up to 4)
+    U = 16.0
+    sim, prof, ss, pen = run_couette(U, 6000, 40000)
     y = prof.centres
     v = prof.velocity[:, 0]
     rho = prof.mass_density
@@ -87,10 +108,11 @@ def test_couette_flow_between_walls():
         f"reflections {sim.operations[0].n_reflections}"
     )
     assert pen.n_penetrations == 0
-    assert np.abs(resid).max() < 0.05 * U  # linear profile
-    assert abs(eta.mean / ETA - 1) < 0.05 + 2 * eta.rel_sem
-    assert eta.rel_sem < 0.04
-    assert max(abs(b_bot), abs(b_top)) < 0.5 * 0.8
+    check_below("Couette max |v - linear| / U", np.abs(resid).max() / U, 0.05)
+    check_close(
+        "walled Couette eta/eta_in", eta.scaled(1 / ETA), FLUID_ETA_OVER_INPUT, 0.05
+    )
+    check_below("Couette slip length / h", max(abs(b_bot), abs(b_top)) / 0.8, 0.5)
     # density beyond one h from the walls within 5 % of the bulk value;
     # temperature (peculiar, about the linear profile) within 3 % everywhere
     far = (y > W + 0.8) & (y < LY - W - 0.8)
@@ -109,7 +131,7 @@ def test_poiseuille_flow_in_walled_channel():
         region=((0, W), (LX, LY - W)), axis=1, n_bins=20, period=10, stress=False
     )
     sim.add(prof)
-    sim.run(12000)
+    sim.run(96000)
     y = prof.centres
     vs = prof.velocity_series[:, :, 0]  # (samples, bins)
     rho = prof.mass_density
@@ -122,9 +144,10 @@ def test_poiseuille_flow_in_walled_channel():
 
     eta, coef = eta_of(vs.mean(axis=0))
     # error bar: the fitted curvature per block of the time series
-    blocks = np.array_split(vs, 8)
+    blocks = np.array_split(vs, 24)
     etas = np.array([eta_of(b.mean(axis=0))[0] for b in blocks])
-    # 8 blocks of 1500 steps: independent, plain standard error of their mean
+    # 24 blocks of 4000 steps (the profile relaxes in H^2/(pi^2 nu) ~ 0.5,
+    # ~700 steps): independent, plain standard error of their mean
     err = etas.std(ddof=1) / np.sqrt(len(etas))
     fit = np.polyval(coef, y[inner])
     resid = vs.mean(axis=0)[inner] - fit
@@ -133,9 +156,14 @@ def test_poiseuille_flow_in_walled_channel():
         f"{fit.max():.3f} (no-slip theory 8.0), max |resid| {np.abs(resid).max():.3f}"
     )
     assert pen.n_penetrations == 0
-    assert np.abs(resid).max() < 0.05 * 8.0  # parabolic
-    assert abs(eta / ETA - 1) < 0.05 + 2 * err / ETA
-    assert err / ETA < 0.04
+    check_below(
+        "Poiseuille max |v - parabola| / v_max", np.abs(resid).max() / 8.0, 0.05
+    )
+    est = MeanWithError(eta / ETA, err / ETA, n=len(etas))
+    check_close(
+        "walled Poiseuille eta/eta_in", est, FLUID_ETA_OVER_INPUT, 0.05,
+        n_sigma=t_sigma(len(etas) - 1),
+    )  # fmt: skip
 
 
 def couette_startup_profiles(n_rep, seed0=100, U=8.0, n_bins=10, window=0.05):
@@ -156,7 +184,7 @@ def couette_startup_profiles(n_rep, seed0=100, U=8.0, n_bins=10, window=0.05):
     meas = {t: [] for t in times}
     theo = {t: [] for t in times}
     for rep in range(n_rep):
-        sim, walls, pen = channel(0.0, seed=seed0 + rep)
+        sim, walls, pen = channel(0.0, seed=seed0 + rep, v_flow=max(U, 4.0))
         st = sim.state
         top = np.isin(st.tag, walls[1].tags)
         st.vel[top, 0] = U
@@ -207,3 +235,27 @@ def test_couette_startup_follows_series_solution():
         print("  v/U    ", np.round(v.mean(axis=0), 3))
         print("  series ", np.round(th, 3))
         assert np.abs(dev).max() < 0.05
+
+
+@pytest.mark.validation
+def test_couette_startup_follows_series_solution_ci():
+    """Start-up of walled Couette flow against the series, 10 replicas (~2 min).
+
+    At t = 0.1, 0.5, 2 H^2/nu: the channel-mean velocity (the momentum the
+    moving wall has put in, the time integral of its shear stress: a viscous
+    observable, ~sqrt(nu t) early on) against the series' mean: within 5 % of
+    U with its replica standard error times the two-sided 3-sigma-equivalent
+    quantile of Student's t for 9 degrees of freedom (4.09) added. The
+    simulation lags the no-slip series by ~2 % of U at t = 0.1 H^2/nu (the
+    slip length ~0.17 h); the slow version checks every bin of the profile.
+    """
+    n_rep = 10
+    # U = 16 (Mach 0.2): twice the signal over the same thermal noise
+    times, meas, theo = couette_startup_profiles(n_rep, U=16.0)
+    t_crit = t_sigma(n_rep - 1)
+    for t in times:
+        per_rep = np.array(meas[t]).mean(axis=1)  # equal-width bins
+        est = MeanWithError(per_rep.mean(), per_rep.std(ddof=1) / np.sqrt(n_rep))
+        series = float(np.mean(theo[t]))
+        name = f"Couette start-up <v>/U, t = {t / (H**2 / ETA):.1f} H^2/nu"
+        check_within(name, est, series, target=0.05, n_sigma=t_crit)
