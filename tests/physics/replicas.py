@@ -83,6 +83,38 @@ def summarise(out: Path, ks: list[int]) -> dict:
     }
 
 
+def checks_table(log: Path) -> str:
+    """A markdown table of every check in one ``checks-*.jsonl`` log."""
+    rows = [
+        "| test | quantity | measured | reference | z | tolerance used / documented"
+        " | pass |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for line in log.read_text().splitlines():
+        r = json.loads(line)
+        test = r["test"].split("::", 1)[-1]
+        kind = r.get("kind", "close" if "tol" in r else "below")
+        if kind == "below":
+            meas, ref, z, tol = f"{r['value']:.4g}", f"<= {r['bound']:.4g}", "", ""
+        else:
+            meas = f"{r['value']:.5g} +- {r['sem']:.2g}"
+            ref = f"{r['expected']:.5g}"
+            if r.get("expected_sem"):
+                ref += f" +- {r['expected_sem']:.2g}"
+            z = f"{r['z']:+.2f}"
+            if kind == "close":
+                tol = f"{r['tol']:.3g} / {r['max_tol']:.3g}"
+            elif kind == "within":
+                tol = f"abs(dev) + t sem = {r['worst']:.3g} / {r['target']:.3g}"
+            else:
+                tol = "greater by 3 sigma"
+        ok = "yes" if r["passed"] else "**no**"
+        rows.append(
+            f"| {test} | {r['quantity']} | {meas} | {ref} | {z} | {tol} | {ok} |"
+        )
+    return "\n".join(rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--replicas", type=int, default=5)
@@ -91,7 +123,11 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("validation-replicas"))
     ap.add_argument("--summary-only", action="store_true")
+    ap.add_argument("--table", type=Path, help="print a checks log as markdown")
     a = ap.parse_args()
+    if a.table:
+        print(checks_table(a.table))
+        return
     a.out.mkdir(parents=True, exist_ok=True)
     ks = list(range(a.first, a.first + a.replicas))
     threads = a.threads or max(1, (os.cpu_count() or 1) // a.jobs)

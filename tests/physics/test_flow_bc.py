@@ -6,10 +6,12 @@ dt (7.6e-4), stagnation point at the centre, core bins of 0.5h (16 x 16).
 
 The core velocity error is dominated by thermal noise: per sample and bin the
 velocity scatter is sqrt(kT/m)/sqrt(4) = 2.5 per component against |v_bar|_rms
-~ 2-3, and the hydrodynamic modes decorrelate over ~20 steps. The CI versions
-(< 60 s) therefore check the *systematic* part through the fitted core
-gradient (statistical error ~1 %) plus a noise-level bound on the L2 error;
-the long versions (``slow``) check the L2 error <= 5e-2 itself.
+~ 2-3, and the slowest velocity mode of the core decays in ~1.2 time units
+(~1600 steps). The CI versions (~2 min each) therefore check the *systematic*
+part: the L2 error with the noise (block scatter of the bin means) removed,
+and the fitted core gradient within its target with its error added, both
+from 8 blocks of 2000 steps; the long versions (``slow``) check the total L2
+error <= 5e-2 itself and the gradient to 2 %.
 
 Reset interval: the seed resets every 10 steps of dt = 1e-4, i.e. every 1e-3
 time units. At the automatic dt that is N_u = 1; N_u = 10 at dt = 7.6e-4

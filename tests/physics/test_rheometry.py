@@ -4,8 +4,9 @@ viscosities, the boundary-condition method (shear, planar extension).
 Paper fluid: rho0 = 1, dx = 0.2, h = 0.8, eta = 3, c = 80, kT = 1, pb = 0,
 automatic dt (docs/theory.md section 6). The stress is the IK stress of
 ``vrheo.measure.stress`` (without the random virial, an unbiased variance
-reduction: docs/theory.md section 7); error bars are standard errors from the
-statistical inefficiency of each series (pymbar). Numbers and commands:
+reduction: docs/theory.md section 7); error bars are standard errors of
+``mean_with_error`` (the conservative estimator). Every CI check is at 3
+combined standard errors (``tests/physics/checks.py``). Numbers and commands:
 docs/validation.md.
 
 CI set: ``pytest -m "validation and not slow" tests/physics/test_rheometry.py``;
