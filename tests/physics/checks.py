@@ -44,6 +44,12 @@ def t_sigma(n_dof: int) -> float:
     return float(student_t.isf(0.0027 / 2, n_dof))
 
 
+#: The same at the wavenumber of a 4 x 4 reverse-Poiseuille box's profile,
+#: k h = 2 pi h / 4 = 1.26: shear waves of that wavelength, 120 replicas
+#: (docs/validation.md). SDPD's transverse viscosity falls slightly with k.
+FLUID_ETA_OVER_INPUT_KH126 = MeanWithError(1.027, 0.017, n=120)
+
+
 def seed_offset() -> int:
     """The replica index of the validation tier (``VRHEO_VALIDATION_SEED``)."""
     return int(os.environ.get("VRHEO_VALIDATION_SEED", "0"))

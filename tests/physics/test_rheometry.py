@@ -32,14 +32,13 @@ from vrheo.measure.rheology import (
 from vrheo.measure.statistics import (
     MeanWithError,
     agree_within,
-    difference_of,
     mean_with_error,
 )
 from vrheo.measure.stress import PART_KINETIC, StressSampler
 from vrheo.measure.thermo import kinetic_temperature
 from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
-from .checks import FLUID_ETA_OVER_INPUT, check_close
+from .checks import FLUID_ETA_OVER_INPUT, FLUID_ETA_OVER_INPUT_KH126, check_close
 from .checks import seed as run_seed
 
 ETA = 3.0
@@ -205,22 +204,21 @@ def test_lees_edwards_shear_viscosity(le_ci):
 
 @pytest.mark.validation
 def test_reverse_poiseuille_viscosity(rp_ci):
-    """RP 4 x 4 (kh = 1.26), g = 20, 16000 steps; CI tolerance 10 % of eta."""
+    """RP 4 x 4, g = 20, 16000 steps; CI tolerance 10 % of eta.
+
+    The profile's fundamental mode has k h = 1.26: the reference is the
+    fluid's viscosity at that wavenumber (shear waves, 1.027 +- 0.017 eta),
+    not the k -> 0 value (the long RP box of the slow tier, k h = 0.39, is
+    compared with Lees-Edwards there).
+    """
     eta, prof = rp_ci
     r = eta.scaled(1 / ETA)
     RESULTS["rp_g20"] = r
     print(f"\nreverse Poiseuille g=20: eta/eta_in = {r}")
-    check_close("RP eta/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.10)
+    check_close("RP eta/eta_in", r, FLUID_ETA_OVER_INPUT_KH126, max_tol=0.10)
     # the profile is antisymmetric about the half planes (no drift left)
     v = prof.velocity[:, 0]
     assert abs(v.mean()) < 0.2
-
-
-@pytest.mark.validation
-def test_lees_edwards_and_poiseuille_agree(le_ci, rp_ci):
-    a, b = le_ci[0], rp_ci[0]
-    print(f"\nLE {a} vs RP {b}")
-    check_close("LE - RP (eta units)", difference_of(a, b).scaled(1 / ETA), 0.0, 0.12)
 
 
 RP_SEEDS = (2, 3, 4, 5, 6)
