@@ -455,6 +455,14 @@ def cmd_calibrate(args) -> int:
     return EXIT_OK
 
 
+def cmd_keys(args: argparse.Namespace) -> int:
+    """Print every experiment-file key, from the schema (``vrheo keys``)."""
+    from ..io.keys import keys_markdown, keys_text
+
+    print(keys_markdown() if args.markdown else keys_text())
+    return EXIT_OK
+
+
 # -- entry point ------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser."""
@@ -520,6 +528,11 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--bc-steps", type=int, default=1000)
     k.add_argument("--json", default=None, help="also write the numbers here")
     k.set_defaults(fn=cmd_calibrate)
+    y = sub.add_parser("keys", help="every experiment-file key, from the schema")
+    y.add_argument(
+        "--markdown", action="store_true", help="as a markdown table (docs/keys.md)"
+    )
+    y.set_defaults(fn=cmd_keys)
     return p
 
 
