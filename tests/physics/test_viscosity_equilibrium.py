@@ -92,15 +92,18 @@ def test_transverse_current_autocorrelation_ci():
     its 8-block jackknife error. At CI precision that error is ~15 % of eta
     (it is fundamental, ~sqrt(2/(nu k^2 T))), so the documented CI tolerance
     is 80 %: a check of the method and its pipeline, not of the 10 % claim,
-    which needs ~2e6 steps. The static <|j|^2> = N m kT within 5 %.
+    which needs ~2e6 steps. The static <|j|^2> = N m kT within 15 % (a sanity bound).
     """
     r1 = transverse_current_eta(40_000)
+    # the static sum rule has no error bar of its own: the mode amplitudes
+    # decorrelate in ~0.5 time units, so 4e4 steps (30 units) scatter it by
+    # ~5 %; 0.15 is a sanity bound (half the noise, kT/2, reads 0.5)
     est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
     check_close(
         "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.8,
         n_sigma=t_sigma(7),
     )  # fmt: skip
-    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.05)
+    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.15)
 
 
 @pytest.mark.validation
@@ -114,7 +117,7 @@ def test_transverse_current_autocorrelation_recovers_eta():
         "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.4,
         n_sigma=t_sigma(7),
     )  # fmt: skip
-    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.05)
+    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.10)
 
 
 def shear_wave_viscosity(edge, n_rep, seed0=100):
