@@ -113,8 +113,6 @@ def run_case(
         "bc_kT": bc.temperature(),
         "gradient_rel_error": float(np.linalg.norm(fit["L"] - L) / np.linalg.norm(L)),
         "L_target": L,
-        "L_fit": fit["L"],
-        "L_stderr": fit["stderr"],
         "counts": dom.counts(sim.state.pos),
     }
     print(f"\n[flow-bc] {json.dumps(out, default=lambda a: np.asarray(a).tolist())}")
@@ -141,7 +139,9 @@ def _check_gradient(res: dict, max_tol: float) -> None:
     N_u = 1, the shear rate ~1 % low at N_u = 10, from the buffer's pressure
     and the relaxation between resets).
     """
-    L, fit, se = res["L_target"], res["L_fit"], res["L_stderr"]
+    L = res["L_target"]
+    fit = np.asarray(res["core"]["L_measured"])
+    se = np.asarray(res["core"]["L_stderr"])
     scale = float(np.linalg.norm(L))
     n_sigma = t_sigma(int(res["core"]["l2_n_blocks"]) - 1)
     for i, j in np.ndindex(L.shape):

@@ -68,19 +68,34 @@ def test_shear_wave_decay_recovers_input_viscosity():
     )  # fmt: skip
 
 
+ACF_BLOCKS = 8
+
+
 def transverse_current_eta(steps, seed=3):
     sim = make_fluid_sim(dim=2, edge=8.0, dt=None, seed=run_seed(seed))
     sim.run(1000)
     sampler = TransverseCurrentSampler(modes=(1, 2), period=10)
     sim.add(sampler)
     sim.run(steps)
-    res = transverse_viscosity(sampler, rho=1.0, kT=1.0, n_blocks=8)
+    res = transverse_viscosity(sampler, rho=1.0, kT=1.0, n_blocks=ACF_BLOCKS)
     for r in res:
         print(
             f"\nn={r.n} kh={r.k * 0.8:.3f}: eta = {r.eta:.3f} +- {r.eta_err:.3f}, "
             f"<|j|^2>/NmkT = {r.c0_over_NmkT:.3f}"
         )
     return res[0]
+
+
+def check_transverse_current(steps, eta_tol, sum_rule_tol):
+    """eta of the smallest-k mode against the fluid's own viscosity (Student-t
+    3-sigma quantile of the block jackknife), and the static sum rule."""
+    r1 = transverse_current_eta(steps)
+    est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
+    check_close(
+        "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, eta_tol,
+        n_sigma=t_sigma(ACF_BLOCKS - 1),
+    )  # fmt: skip
+    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), sum_rule_tol)
 
 
 @pytest.mark.validation
@@ -92,18 +107,13 @@ def test_transverse_current_autocorrelation_ci():
     its 8-block jackknife error. At CI precision that error is ~15 % of eta
     (it is fundamental, ~sqrt(2/(nu k^2 T))), so the documented CI tolerance
     is 80 %: a check of the method and its pipeline, not of the 10 % claim,
-    which needs ~2e6 steps. The static <|j|^2> = N m kT within 15 % (a sanity bound).
+    which needs ~2e6 steps. The static <|j|^2> = N m kT within 15 %
+    (a sanity bound).
     """
-    r1 = transverse_current_eta(40_000)
     # the static sum rule has no error bar of its own: the mode amplitudes
     # decorrelate in ~0.5 time units, so 4e4 steps (30 units) scatter it by
     # ~5 %; 0.15 is a sanity bound (half the noise, kT/2, reads 0.5)
-    est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
-    check_close(
-        "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.8,
-        n_sigma=t_sigma(7),
-    )  # fmt: skip
-    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.15)
+    check_transverse_current(40_000, eta_tol=0.8, sum_rule_tol=0.15)
 
 
 @pytest.mark.validation
@@ -111,13 +121,7 @@ def test_transverse_current_autocorrelation_ci():
 def test_transverse_current_autocorrelation_recovers_eta():
     # ~5 min on 2 cores; 2.97 +- 0.25 (5 blocks). The error (~7 % of eta)
     # resolves 40 % at 3 sigma (Student t, 7 dof); 10 % needs ~2e6 steps
-    r1 = transverse_current_eta(200_000)
-    est = MeanWithError(r1.eta / 3.0, r1.eta_err / 3.0)
-    check_close(
-        "transverse ACF eta/eta_in (kh 0.63)", est, FLUID_ETA_OVER_INPUT, 0.4,
-        n_sigma=t_sigma(7),
-    )  # fmt: skip
-    check_below("|<|j|^2>/NmkT - 1|", abs(r1.c0_over_NmkT - 1.0), 0.10)
+    check_transverse_current(200_000, eta_tol=0.4, sum_rule_tol=0.10)
 
 
 def shear_wave_viscosity(edge, n_rep, seed0=100):
