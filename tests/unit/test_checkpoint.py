@@ -76,6 +76,30 @@ FLOWS = {
         "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
         "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "N_u": 7},
     },
+    # time-dependent protocols: drive, controller and correlators in the state
+    "oscillatory_homogeneous_lees_edwards": {
+        "flow": {"preset": "simple_shear", "gamma_dot": 2.0, "method": "lees_edwards"},
+        "protocol": {"kind": "oscillatory", "omega": 40.0, "drive": "homogeneous"},
+    },
+    "creep_boundary_shear": {
+        "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "N_u": 7},
+        "protocol": {"kind": "creep", "stress": 3.0, "response_time": 0.01},
+    },
+    "step_boundary_extension": {
+        "geometry": {"dim": 2, "l": 1.6, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        "flow": {"preset": "planar_extension", "epsilon_dot": 1.0},
+        "protocol": {"kind": "step", "strain": 0.05, "pulse": 0.02},
+    },
+    "green_kubo_equilibrium": {
+        "measurement": {
+            "equilibration": 20,
+            "sample_every": 10,
+            "bins": 4,
+            "green_kubo": True,
+            "green_kubo_blocks": 2,
+        },
+    },
 }
 
 

@@ -26,6 +26,7 @@ from ..state import State
 if TYPE_CHECKING:
     from ..flow.fields import VelocityField
     from ..flow.imposition import VelocityImposition
+    from ..flow.protocol import Amplitude
     from ..flow.walls import Wall
     from ..polymers import FENEBonds
 
@@ -131,11 +132,13 @@ def target_field(cfg: ExperimentConfig, domain: FlowDomain) -> VelocityField:
 
 
 def boundary_flow(
-    cfg: ExperimentConfig, fluid: SDPDFluid
+    cfg: ExperimentConfig, fluid: SDPDFluid, amplitude: Amplitude | None = None
 ) -> tuple[FlowDomain, VelocityField, State, VelocityImposition]:
     """``(domain, field, state, imposition)`` of the arbitrary-flow boundary
     condition: the core / shell / buffer box filled with the field's initial
-    velocities, and the imposition every ``N_u`` steps in the shell."""
+    velocities, and the imposition every ``N_u`` steps in the shell. With a
+    protocol's ``amplitude`` the field is ``a(t) v_bar`` (a ``ClockedField``,
+    initially ``a(0) v_bar``; bind its clock to the simulation)."""
     from ..flow.imposition import VelocityImposition
 
     g, flow = cfg.geometry, cfg.flow
@@ -143,6 +146,10 @@ def boundary_flow(
     if domain is None:
         raise ConfigError("geometry.l_bc", g.l_bc, "> 0 for a boundary flow")
     field = target_field(cfg, domain)
+    if amplitude is not None:
+        from ..flow.protocol import ClockedField
+
+        field = ClockedField(field, amplitude)
     state = domain.build(
         fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner"
     )

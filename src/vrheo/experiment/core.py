@@ -27,10 +27,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..io.derived import Derived, derive
+from ..flow.protocol import ClockedField
+from ..io.derived import Derived, derive, protocol_amplitude
 from ..io.schema import ExperimentConfig
 from ..simulation.simulation import Simulation
 from . import build
+from .protocol_results import PROTOCOL_MAIN
+from .protocols import (
+    PROTOCOL_COLUMNS,
+    ProtocolOps,
+    add_protocol_ops,
+    green_kubo_sampler,
+)
 from .recorder import Recorder, TrajectoryOp
 from .results import MAIN_QUANTITY, experiment_results
 
@@ -97,6 +105,9 @@ class Experiment:
         )
         self.L = np.zeros((3, 3))
         self.L[: cfg.geometry.dim, : cfg.geometry.dim] = cfg.gradient_tensor()
+        self.protocol = ProtocolOps(
+            protocol_amplitude(cfg, self.derived.n_steps, self.derived.dt)
+        )
         imposition = self._build_simulation()
         if self.bonds is not None:
             self.sim.add(self.bonds)  # right after the SDPD pair forces
@@ -105,6 +116,10 @@ class Experiment:
         self.walls = build.freeze_walls(cfg, self.sim)
         # sample before the imposition resets the shell (the core is untouched)
         self.sim.add(self.recorder)
+        self.green_kubo = green_kubo_sampler(self)
+        if self.green_kubo is not None:
+            self.sim.add(self.green_kubo)
+        add_protocol_ops(self, self.protocol)
         if imposition is not None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -141,16 +156,24 @@ class Experiment:
                 state = build.box_state(cfg, self.fluid)
                 self.bonds = self._chains_on(state)
                 self.sim = LeesEdwardsSimulation(
-                    state, self.fluid, cfg.flow.gamma_dot, add_profile=True, **sim_kw
+                    state,
+                    self.fluid,
+                    cfg.flow.gamma_dot,
+                    add_profile=True,
+                    amplitude=self.protocol.amplitude,
+                    **sim_kw,
                 )
                 self.streaming = self.sim.streaming_velocity
             else:
                 self.domain, self.field, state, imposition = build.boundary_flow(
-                    cfg, self.fluid
+                    cfg, self.fluid, self.protocol.amplitude
                 )
                 self.streaming = self.field.evaluate
                 self.bonds = self._chains_on(state)
                 self.sim = Simulation(state, self.fluid, **sim_kw)
+                if isinstance(self.field, ClockedField):
+                    sim = self.sim
+                    self.field.bind(lambda: sim.state.time)
         return imposition
 
     def _chains_on(self, state):
@@ -195,6 +218,7 @@ class Experiment:
             // m.sample_every
             * m.sample_every
         )
+        timed = self.protocol.amplitude is not None
         return Recorder(
             m.sample_every,
             m.equilibration,
@@ -211,6 +235,8 @@ class Experiment:
             snapshot_every=snapshot_every,
             bonded=None if self.bonds is None else self.bonds.pair_forces,
             chains=self.chains,
+            extra_columns=PROTOCOL_COLUMNS if timed else (),
+            extra_values=(lambda: self.protocol.values(self)) if timed else None,
         )
 
     def open_trajectory(self, run_dir: Path) -> None:
@@ -354,6 +380,11 @@ class Experiment:
     # -- results ------------------------------------------
     def main_quantity(self) -> tuple[str, str]:
         """(name, unit) of the headline quantity of this experiment."""
+        kind = self.cfg.protocol.kind
+        if kind in PROTOCOL_MAIN:
+            return PROTOCOL_MAIN[kind]
+        if self.green_kubo is not None and self.cfg.flow.preset == "none":
+            return ("eta_0_green_kubo", "viscosity")
         return MAIN_QUANTITY["user" if self.user_field else self.cfg.flow.preset]
 
     def main_estimate(self) -> tuple[str, float, float] | None:
@@ -385,6 +416,7 @@ class Experiment:
         import pandas as pd
 
         res = self.results(include_performance=False)
+        res.pop("protocol", None)  # curves, not a quantity
         return pd.DataFrame.from_dict(res, orient="index")
 
     # -- restart ------------------------------------------
@@ -392,6 +424,9 @@ class Experiment:
         """Simulation and measurement arrays (exact restart)."""
         d = {f"sim/{k}": v for k, v in self.sim.state_dict().items()}
         d.update(self.recorder.state_dict())
+        d.update(self.protocol.state_dict())
+        if self.green_kubo is not None:
+            d.update(self.green_kubo.state_dict())
         if self.bonds is not None:  # the bond table (tags) is part of the state
             d["chains/bonds"] = self.bonds.bonds.copy()
             d["chains/chain_tags"] = self.bonds.chain_tags.copy()
@@ -403,6 +438,9 @@ class Experiment:
             {k[4:]: v for k, v in d.items() if k.startswith("sim/")}
         )
         self.recorder.load_state_dict(d)
+        self.protocol.load_state_dict(d)
+        if self.green_kubo is not None:
+            self.green_kubo.load_state_dict(d)
         if self.bonds is not None:
             bonds = np.ascontiguousarray(d["chains/bonds"], dtype=np.int64)
             tags = np.ascontiguousarray(d["chains/chain_tags"], dtype=np.int64)

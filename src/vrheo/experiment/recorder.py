@@ -147,6 +147,8 @@ class Recorder:
         snapshot_every: int = 0,
         bonded: Callable[[Simulation], tuple] | None = None,
         chains: Any = None,
+        extra_columns: tuple[str, ...] = (),
+        extra_values: Callable[[], list[float]] | None = None,
     ) -> None:
         self.period = int(period)
         self.bonded = bonded
@@ -179,6 +181,9 @@ class Recorder:
             self.columns += ["tracer_D", "tracer_angle", "tracer_a", "tracer_b"]
         if self.chains is not None:
             self.columns += self.chain_columns(dim) + self.bond_columns(dim)
+        # e.g. the protocol's current rate and accumulated strain
+        self.extra_values = extra_values
+        self.columns += list(extra_columns)
 
     @staticmethod
     def chain_columns(dim: int) -> list[str]:
@@ -232,6 +237,8 @@ class Recorder:
         if self.chains is not None:
             row += self._chain_sample(sim)
             row += [parts[PART_BONDED, a, b] for a, b in _COMPONENTS[D] if a <= b]
+        if self.extra_values is not None:
+            row += self.extra_values()
         self.rows.append(row)
         if st.step <= self.start:
             return

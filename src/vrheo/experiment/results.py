@@ -21,6 +21,7 @@ import numpy as np
 
 from ..measure import rheology as rh
 from ..measure.statistics import MeanWithError, mean_with_error
+from .protocol_results import NOT_STEADY, time_dependent_results
 from .recorder import _COMPONENTS, _cname
 
 if TYPE_CHECKING:
@@ -213,6 +214,8 @@ def experiment_results(
         exp.recorder.stress_series(), cfg, exp.L, rh.strain_rates(exp.L), su, vu
     )
     family = FLOW_RESULTS.get(preset)
+    if cfg.protocol.kind in NOT_STEADY:  # no constant rate to divide by
+        family = None
     total = family(t, ctx) if family is not None else None
     if exp.recorder.tracer:
         full = exp.recorder.series()
@@ -227,8 +230,13 @@ def experiment_results(
     if exp.chains is not None:
         chain_results(t, exp, prod)
         polymer_stress_results(t, exp, preset, total, ctx)
-    if exp.domain is not None or exp.streaming is not None:
+    if (exp.domain is not None or exp.streaming is not None) and (
+        cfg.protocol.kind not in NOT_STEADY
+    ):
         t.update(flow_metrics(exp))
+    block = time_dependent_results(t, exp)
+    if block is not None:
+        t["protocol"] = block
     if include_performance and exp.steps_timed:
         rate = exp.steps_timed / max(exp.wall_time, 1e-12)
         t["performance"] = {

@@ -57,12 +57,16 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         "time": exp.sim.state.time,
         "dt": exp.sim.dt,
         "main_quantity": main,
-        "results": {k: v for k, v in res.items() if k != "performance"},
+        "results": {
+            k: v for k, v in res.items() if k not in ("performance", "protocol")
+        },
         "performance": res.get("performance", {}),
         "derived": exp.derived.as_dict(),
     }
     if exp.chains is not None:
         payload["chains"] = exp.chain_summary()
+    if "protocol" in res:  # time-dependent protocols and Green-Kubo
+        payload["protocol"] = res["protocol"]
     if cfg.units is not None:
         from ..io.outputs import UnitConverter
 
@@ -72,6 +76,8 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
     write_json(run_dir / RESULTS_NAME, payload)
     if cfg.output.time_series:
         write_time_series(run_dir / SERIES_NAME, exp.recorder.series())
+        for name, curve in payload.get("protocol", {}).get("curves", {}).items():
+            write_time_series(run_dir / f"curve_{name}.csv", curve)
     if cfg.output.profiles and exp.recorder.prof_samples > 0:
         prof = exp.recorder.profiles()
         flow = cfg.flow

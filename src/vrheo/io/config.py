@@ -28,6 +28,7 @@ from pydantic import ValidationError
 from ..polymers import chain_count
 from .derived import chain_counts, lattice_count, time_step, time_step_limits_of
 from .problems import ConfigProblems, Problem, problems_from_validation
+from .protocol_checks import check_protocol, cycles_set_length
 from .schema import (
     EXTENSIONAL_PRESETS,
     FLOW_PRESETS,
@@ -194,6 +195,7 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
     if cfg.fluid.chains is not None:
         out.extend(check_chains(cfg))
     out += _check_measurement(cfg)
+    out += check_protocol(cfg)
     if cfg.units is not None:
         out.extend(check_units(cfg.units))
     out += _check_run(cfg, out)
@@ -401,7 +403,9 @@ def _check_run(cfg: ExperimentConfig, found: list[Problem]) -> list[Problem]:
     stability limit."""
     out: list[Problem] = []
     run = cfg.run
-    if (run.steps is None) == (run.time is None):
+    if cycles_set_length(cfg):
+        pass  # the checks of [protocol] refuse cycles next to steps / time
+    elif (run.steps is None) == (run.time is None):
         out.append(
             Problem("run.steps", run.steps, "exactly one of run.steps and run.time")
         )

@@ -154,3 +154,74 @@ def derive(cfg: ExperimentConfig) -> Derived:
         Pe=(cfg.h ** (g.dim - 1) * U * fl.eta / fl.kT) if fl.kT > 0 else math.inf,
         chains=chain_counts(cfg, n),
     )
+
+
+def protocol_amplitude(cfg: ExperimentConfig, n_steps: int, dt: float):
+    """The protocol's amplitude ``a(t)`` (``vrheo.flow.protocol``), or None for
+    the steady default (docs/theory.md section 12). ``n_steps`` and ``dt`` give
+    the default ``t_stop`` of a cessation (half the run)."""
+    from ..flow import protocol as pr
+    from .schema import CREEP_BOUND
+
+    p = cfg.protocol
+    if p.kind == "steady":
+        return None
+    if p.kind == "startup":
+        return pr.StartUp()
+    if p.kind == "cessation":
+        return pr.Cessation(p.t_stop if p.t_stop is not None else 0.5 * n_steps * dt)
+    if p.kind == "step":
+        assert p.strain is not None and p.pulse is not None  # the checks
+        return pr.StepPulse(cfg.amplitude_scale(), p.pulse)
+    if p.kind == "oscillatory":
+        assert p.omega is not None  # the checks
+        return pr.Oscillation(p.omega, cfg.amplitude_scale())
+    return pr.Controlled(1.0, CREEP_BOUND)
+
+
+def creep_response_time(cfg: ExperimentConfig) -> float:
+    """The creep controller's ``tau_c``: ``protocol.response_time`` or ten
+    slowest momentum-diffusion times ``l^2/(pi^2 nu)`` of the driven length
+    ``l`` (the core edge; the box edge y for Lees-Edwards), ``nu = eta/rho0``."""
+    p = cfg.protocol
+    if p.response_time is not None:
+        return float(p.response_time)
+    if cfg.flow.method == "lees_edwards":
+        ell = float(cfg.box_lengths[1])
+    else:
+        ell = float(np.min(cfg.core_lengths))
+    nu = cfg.fluid.eta / cfg.fluid.rho0
+    return 10.0 * ell * ell / (math.pi**2 * nu)
+
+
+def protocol_numbers(cfg: ExperimentConfig, dt: float, n_steps: int) -> dict[str, Any]:
+    """What the protocol implies (for ``vrheo check`` and results.json):
+    the main rate at full amplitude, the peak amplitude, the strain amplitude
+    and period (oscillatory), the pulse in steps (step), the shear-wave
+    penetration depth ``delta = sqrt(2 nu / omega)`` against the core edge,
+    the creep controller's times."""
+    p = cfg.protocol
+    r0 = cfg.main_rate()
+    out: dict[str, Any] = {"kind": p.kind, "drive": p.drive, "main_rate": r0}
+    out["amplitude_max"] = abs(cfg.amplitude_scale())
+    nu = cfg.fluid.eta / cfg.fluid.rho0
+    if p.kind == "oscillatory" and p.omega is not None:
+        s = cfg.amplitude_scale()
+        out["omega"] = p.omega
+        out["period"] = 2.0 * math.pi / p.omega
+        out["steps_per_cycle"] = out["period"] / dt
+        out["cycles"] = n_steps * dt / out["period"]
+        out["strain_amplitude"] = abs(s * r0) / p.omega if r0 else None
+        out["penetration_depth"] = math.sqrt(2.0 * nu / p.omega)
+        out["penetration_over_core"] = out["penetration_depth"] / float(
+            np.min(cfg.core_lengths)
+        )
+    if p.kind == "step" and p.pulse is not None:
+        out["pulse_steps"] = p.pulse / dt
+        out["pulse_rate"] = abs(cfg.amplitude_scale() * (r0 or 0.0))
+    if p.kind == "creep":
+        tc = creep_response_time(cfg)
+        out["response_time"] = tc
+        out["filter_time"] = 0.25 * tc
+        out["settling_time"] = 3.0 * tc
+    return out

@@ -299,6 +299,81 @@ class FlowConfig(BaseModel):
         return self
 
 
+#: largest |a| the creep controller may reach (rate up to 4x the first guess)
+CREEP_BOUND = 4.0
+PROTOCOLS = ("steady", "startup", "cessation", "step", "oscillatory", "creep")
+
+
+class ProtocolConfig(BaseModel):
+    """Time dependence of the imposed flow (docs/theory.md section 12).
+
+    The target of ``[flow]`` is multiplied by an amplitude ``a(t)``: the flow
+    table's rates are the rates at full amplitude (``a = 1``).
+    """
+
+    model_config = _STRICT
+
+    kind: Literal["steady", "startup", "cessation", "step", "oscillatory", "creep"] = (
+        Field(
+            "steady",
+            description="steady (a = 1); startup (from rest, a = 1 for t > 0); "
+            "cessation (steady, a = 0 after t_stop); step (a strain pulse); "
+            "oscillatory (a = s cos(omega t)); creep (a set by a controller that "
+            "holds the shear stress at protocol.stress)",
+        )
+    )
+    drive: Literal["boundary", "homogeneous"] = Field(
+        "boundary",
+        description="boundary: the target reaches the core by momentum "
+        "diffusion from the shell (or the Lees-Edwards images); homogeneous: "
+        "every step also adds the change of the target to every particle of "
+        "the core and shell (the whole box for Lees-Edwards)",
+    )
+    t_stop: float | None = Field(
+        None, gt=0, description="cessation: time the flow stops [time]; default "
+        "half the run",
+    )  # fmt: skip
+    strain: float | None = Field(
+        None, description="step: the strain of the pulse (main-rate units x time)"
+    )
+    pulse: float | None = Field(
+        None, gt=0, description="step: duration of the pulse [time] (required)"
+    )
+    omega: float | None = Field(
+        None, gt=0, description="oscillatory: angular frequency [1/time]"
+    )
+    strain_amplitude: float | None = Field(
+        None,
+        gt=0,
+        description="oscillatory: strain amplitude gamma_0 (rescales the flow's "
+        "rate to gamma_0 omega); default the flow's rate / omega",
+    )
+    cycles: float | None = Field(
+        None,
+        gt=0,
+        description="oscillatory: run length in cycles (instead of run.steps "
+        "or run.time)",
+    )
+    skip_cycles: int = Field(
+        1, ge=0, description="oscillatory: whole cycles left out as the transient"
+    )
+    stress: float | None = Field(
+        None,
+        description="creep: target shear stress sigma_xy [stress]; the flow's "
+        "gamma_dot is the first guess of the rate",
+    )
+    response_time: float | None = Field(
+        None,
+        gt=0,
+        description="creep: controller time tau_c [time] (filter tau_c/4; "
+        "settles in ~3 tau_c); default 10 l^2/(pi^2 nu), l the core edge "
+        "(box edge y for Lees-Edwards)",
+    )
+    curve_points: int = Field(
+        40, ge=2, description="time bins of the transient curves (eta+, G(t), J(t))"
+    )
+
+
 class RunConfig(BaseModel):
     """Length, time step, seed and parallelism of the run."""
 
@@ -349,6 +424,21 @@ class MeasurementConfig(BaseModel):
         "flows measure the stress, profiles and chain statistics in the core "
         "shrunk by core_margin on every side (chains: a few chain sizes, since "
         "conformations near the shell follow the imposed velocities affinely)",
+    )
+    green_kubo: bool = Field(
+        False,
+        description="feed the whole-box stress of every production step to "
+        "multiple-tau correlators: G(t), eta_0 and G*(omega) by Green-Kubo "
+        "(docs/theory.md section 12; meant for an equilibrium run, preset none)",
+    )
+    green_kubo_max_lag: float | None = Field(
+        None,
+        gt=0,
+        description="longest lag of the Green-Kubo correlators [time]; default "
+        "a tenth of a block",
+    )
+    green_kubo_blocks: int = Field(
+        8, ge=2, description="blocks of the Green-Kubo error bars (one correlator each)"
     )
     random_stress: bool = Field(
         False,
@@ -418,6 +508,9 @@ class ExperimentConfig(BaseModel):
     fluid: FluidConfig = Field(default_factory=FluidConfig, description="[fluid]")
     geometry: GeometryConfig = Field(description="[geometry]")
     flow: FlowConfig = Field(default_factory=FlowConfig, description="[flow]")
+    protocol: ProtocolConfig = Field(
+        default_factory=ProtocolConfig, description="[protocol]"
+    )
     run: RunConfig = Field(default_factory=RunConfig, description="[run]")
     measurement: MeasurementConfig = Field(
         default_factory=MeasurementConfig, description="[measurement]"
@@ -480,15 +573,49 @@ class ExperimentConfig(BaseModel):
         return 0.5 * self.box_lengths
 
     def n_steps(self, dt: float) -> int:
-        """Steps of the run (from ``run.steps`` or ``run.time / dt``)."""
+        """Steps of the run (from ``run.steps``, ``run.time / dt`` or the
+        oscillatory protocol's ``cycles``)."""
         if self.run.steps is not None:
             return int(self.run.steps)
+        p = self.protocol
+        if self.run.time is None and p.cycles is not None and p.omega is not None:
+            return max(1, round(p.cycles * 2.0 * math.pi / p.omega / dt))
         assert self.run.time is not None  # the checks require steps or time
         return max(1, round(float(self.run.time) / dt))
 
+    def main_rate(self) -> float | None:
+        """The flow table's main rate ``r_0`` (strain per time at ``a = 1``):
+        ``gamma_dot`` of simple shear, ``epsilon_dot`` of the extensions;
+        None for mixed flows and user fields."""
+        f = self.flow
+        if f.field_file is not None or f.nodal_velocities is not None:
+            return None
+        if f.preset == "simple_shear":
+            return float(f.gamma_dot)
+        if f.preset in EXTENSIONAL_PRESETS:
+            return float(f.epsilon_dot)
+        return None
+
+    def amplitude_scale(self) -> float:
+        """The protocol's amplitude at its peak relative to the flow table:
+        ``gamma_0/(r_0 tau_p)`` (step), ``gamma_0 omega / r_0`` (oscillatory
+        with ``strain_amplitude``), ``CREEP_BOUND`` (creep), else 1."""
+        p, r0 = self.protocol, self.main_rate()
+        if p.kind == "step" and p.strain is not None and p.pulse and r0:
+            return p.strain / (r0 * p.pulse)
+        if p.kind == "oscillatory" and p.strain_amplitude and p.omega and r0:
+            return p.strain_amplitude * p.omega / abs(r0)
+        if p.kind == "creep":
+            return CREEP_BOUND
+        return 1.0
+
     def max_flow_speed(self) -> float:
         """Largest |v_bar - v_c| over the imposed region (core + shell) corners
-        (for a field file: the largest nodal speed)."""
+        (for a field file: the largest nodal speed), at the protocol's peak
+        amplitude."""
+        return self._steady_flow_speed() * abs(self.amplitude_scale())
+
+    def _steady_flow_speed(self) -> float:
         f, g = self.flow, self.geometry
         if f.nodal_velocities is not None:
             grow = 1.0

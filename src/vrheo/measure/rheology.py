@@ -52,6 +52,18 @@ def _series(stress: np.ndarray) -> np.ndarray:
     return s
 
 
+def flow_signal(stress: np.ndarray, family: str) -> np.ndarray:
+    """The stress combination of a flow family, per sample (n,):
+    ``sigma_xx - sigma_yy`` (planar extension), ``sigma_xx - (sigma_yy +
+    sigma_zz)/2`` (uniaxial extension), else the shear stress ``sigma_xy``."""
+    s = _series(stress)
+    if family == "planar_extension":
+        return s[:, 0, 0] - s[:, 1, 1]
+    if family == "uniaxial_extension":
+        return s[:, 0, 0] - 0.5 * (s[:, 1, 1] + s[:, 2, 2])
+    return s[:, 0, 1]
+
+
 def _divide(x: MeanWithError, rate: Rate, name: str) -> MeanWithError:
     if isinstance(rate, MeanWithError):
         if rate.mean == 0:
@@ -168,7 +180,7 @@ def planar_extensional_viscosity(
     """
     s = _series(stress)
     if method == "difference":
-        a = s[:, 0, 0] - s[:, 1, 1]
+        a = flow_signal(s, "planar_extension")
     elif method == "principal":
         a = principal_difference_series(s)
     else:
@@ -180,8 +192,7 @@ def uniaxial_extensional_viscosity(
     stress: np.ndarray, eps_dot: Rate, equilibrate: bool = False, t0: int | None = None
 ) -> MeanWithError:
     """``eta_U = <sigma_xx - (sigma_yy + sigma_zz)/2> / eps_dot`` (3D; 3 eta)."""
-    s = _series(stress)
-    a = s[:, 0, 0] - 0.5 * (s[:, 1, 1] + s[:, 2, 2])
+    a = flow_signal(stress, "uniaxial_extension")
     return _divide(_analyse(a, equilibrate, t0), eps_dot, "eps_dot")
 
 

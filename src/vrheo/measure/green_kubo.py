@@ -1,0 +1,284 @@
+"""Equilibrium linear viscoelasticity: the Green-Kubo relaxation modulus.
+
+docs/theory.md section 12. With ``P`` the traceless symmetric part of the
+whole-box stress (all parts: kinetic, conservative, dissipative and random),
+
+.. math::
+    G(t) = \\frac{V}{C_D\\,k_BT}\\sum_{ab}\\langle P_{ab}(t)\\,P_{ab}(0)\\rangle,
+    \\qquad C_2 = 4,\\ C_3 = 10,
+
+(the average over every shear component of an isotropic fluid),
+``eta_0 = int_0^inf G(t) dt`` and ``G*(omega) = i omega int_0^inf G(t)
+e^{-i omega t} dt``, i.e. ``G' = omega int G sin``, ``G'' = omega int G cos``.
+
+The instantaneous part. SDPD's dissipative and random stresses are
+correlated over one step only: the random stress has a variance ~ 1/dt and
+gives ``G(0)`` a spike whose weight ``G(0) dt/2`` is finite. Sampled every
+step and integrated by the trapezoidal rule, the sum
+``dt [C_0/2 + sum_{k>=1} C_k]`` equals the Einstein-Helfand form
+``V/(2 kT T) <(int_0^T P dt)^2>`` of the momentum transferred, whatever
+``dt``: the spike is counted exactly once. Sampling every ``m > 1`` steps
+would weight it ``m`` times, so the correlator is fed every step.
+
+The multiple-tau correlator (Ramirez, Sukumaran, Vorselaars and Likhtman,
+J. Chem. Phys. 133, 154103 (2010)): level 0 holds the last ``p`` samples and
+correlates lags ``0 .. p-1``; every ``m`` samples of level ``k`` are averaged
+into one sample of level ``k+1``, whose lags ``p/m .. p-1`` are in units of
+``m^(k+1)`` steps. Cost O(levels p) per step and O(levels p) memory, for lags up
+to ``(p-1) m^(levels-1)`` steps. The run is split in blocks with a correlator
+each, so that ``eta_0`` and ``G(t)`` carry a standard error from the
+block-to-block scatter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .ik_kernels import N_PARTS
+from .stress import BinGrid, ik_stress_sums
+
+#: correlator shape: p entries per level, averaging factor m
+P_ENTRIES = 16
+M_AVERAGE = 2
+
+
+@njit(cache=True)
+def correlator_add(w, shift, head, count, corr, ncorr, acc, nacc, p, m):
+    """Feed one sample ``w`` (channels,) to a multiple-tau correlator.
+
+    Arrays (levels first): ``shift`` (L, p, c) circular registers, ``head``
+    (L,) index of the newest entry, ``count`` (L,) entries held, ``corr``
+    (L, p, c) sums of products, ``ncorr`` (L, p) their counts, ``acc`` (L, c)
+    and ``nacc`` (L,) the running block sums feeding the next level.
+    """
+    n_levels = shift.shape[0]
+    c = w.shape[0]
+    x = w.copy()
+    for k in range(n_levels):
+        h = (head[k] + 1) % p
+        head[k] = h
+        for a in range(c):
+            shift[k, h, a] = x[a]
+        if count[k] < p:
+            count[k] += 1
+        j0 = 0 if k == 0 else p // m
+        for j in range(j0, count[k]):
+            s = (h - j) % p
+            for a in range(c):
+                corr[k, j, a] += x[a] * shift[k, s, a]
+            ncorr[k, j] += 1
+        for a in range(c):
+            acc[k, a] += x[a]
+        nacc[k] += 1
+        if nacc[k] < m:
+            return
+        for a in range(c):
+            x[a] = acc[k, a] / m
+            acc[k, a] = 0.0
+        nacc[k] = 0
+
+
+class MultipleTauCorrelator:
+    """Online autocorrelation of ``channels`` series at log-spaced lags.
+
+    Args:
+        channels: number of series (each correlated with itself).
+        levels: number of levels; the longest lag is ``(p-1) m^(levels-1)``
+            samples.
+        p, m: entries per level and averaging factor (defaults 16, 2).
+    """
+
+    def __init__(
+        self, channels: int, levels: int, p: int = P_ENTRIES, m: int = M_AVERAGE
+    ) -> None:
+        if p % m:
+            raise ValueError("p must be a multiple of m")
+        self.channels, self.levels, self.p, self.m = channels, levels, p, m
+        self.shift = np.zeros((levels, p, channels))
+        self.head = np.full(levels, -1, dtype=np.int64)
+        self.count = np.zeros(levels, dtype=np.int64)
+        self.corr = np.zeros((levels, p, channels))
+        self.ncorr = np.zeros((levels, p), dtype=np.int64)
+        self.acc = np.zeros((levels, channels))
+        self.nacc = np.zeros(levels, dtype=np.int64)
+
+    def add(self, w: np.ndarray) -> None:
+        """Feed one sample (channels,)."""
+        correlator_add(
+            np.ascontiguousarray(w, dtype=np.float64), self.shift, self.head,
+            self.count, self.corr, self.ncorr, self.acc, self.nacc, self.p, self.m,
+        )  # fmt: skip
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lags, C)``: lags in samples (K,), and the mean products (K, c)
+        at each lag with at least one pair."""
+        lags, vals = [], []
+        for k in range(self.levels):
+            j0 = 0 if k == 0 else self.p // self.m
+            for j in range(j0, self.p):
+                if self.ncorr[k, j] > 0:
+                    lags.append(j * self.m**k)
+                    vals.append(self.corr[k, j] / self.ncorr[k, j])
+        if not lags:
+            return np.zeros(0), np.zeros((0, self.channels))
+        return np.array(lags, dtype=np.float64), np.array(vals)
+
+    _ARRAYS = ("shift", "head", "count", "corr", "ncorr", "acc", "nacc")
+
+    def state_dict(self, prefix: str) -> dict[str, np.ndarray]:
+        """Arrays for an exact restart."""
+        return {f"{prefix}/{a}": getattr(self, a).copy() for a in self._ARRAYS}
+
+    def load_state_dict(self, d: dict[str, np.ndarray], prefix: str) -> None:
+        """Restore :meth:`state_dict`."""
+        for a in self._ARRAYS:
+            ref = getattr(self, a)
+            setattr(self, a, np.asarray(d[f"{prefix}/{a}"], dtype=ref.dtype).copy())
+
+
+def levels_for(max_lag_steps: float, p: int = P_ENTRIES, m: int = M_AVERAGE) -> int:
+    """Fewest levels whose longest lag ``(p-1) m^(L-1)`` reaches ``max_lag_steps``."""
+    n = 1
+    while (p - 1) * m ** (n - 1) < max_lag_steps:
+        n += 1
+    return n
+
+
+def shear_channels(sigma: np.ndarray, dim: int) -> np.ndarray:
+    """The independent components of the traceless symmetric part of a
+    (3, 3) stress, weighted so that the sum of their squares is
+    ``sum_ab P_ab^2``: diagonals ``P_aa``, off-diagonals ``sqrt(2) P_ab``."""
+    s = 0.5 * (sigma[:dim, :dim] + sigma[:dim, :dim].T)
+    tr = np.trace(s) / dim
+    out = [s[a, a] - tr for a in range(dim)]
+    r2 = math.sqrt(2.0)
+    out += [r2 * s[a, b] for a in range(dim) for b in range(a + 1, dim)]
+    return np.array(out)
+
+
+#: C_D of G(t) = V/(C_D kT) sum_ab <P_ab P_ab>
+SHEAR_NORMALISATION = {2: 4.0, 3: 10.0}
+
+
+class GreenKuboSampler:
+    """Post-step sampler: the whole-box stress every step into correlators.
+
+    Args:
+        n_steps: steps of the production run (after ``start``), split into
+            ``blocks`` blocks of ``n_steps // blocks`` steps, one correlator each.
+        start: first step fed (after the equilibration).
+        max_lag: longest lag wanted [steps] (sets the number of levels).
+        blocks: number of blocks (>= 2 for an error bar).
+        bonded: optional bonded-pair callable (chains), as for the stress.
+
+    Attributes: ``correlators`` (one per block), ``volume``, ``dim``.
+    """
+
+    category = "sampler"
+    period = 1
+
+    def __init__(
+        self, n_steps: int, start: int, max_lag: int, blocks: int = 8, bonded=None
+    ) -> None:
+        self.start = int(start)
+        self.blocks = int(blocks)
+        self.block_steps = max(1, int(n_steps) // self.blocks)
+        self.levels = levels_for(max_lag)
+        self.bonded = bonded
+        self.correlators: list[MultipleTauCorrelator] = []
+        self.grid: BinGrid | None = None
+        self.dim = 0
+        self.volume = 0.0
+
+    def attach(self, sim) -> None:
+        """The whole box as one bin; one correlator per block."""
+        st = sim.state
+        self.dim = st.dim
+        self.grid = BinGrid(sim.L, st.dim, None, 1)
+        self.volume = float(self.grid.volume)
+        nch = st.dim * (st.dim + 1) // 2
+        self.correlators = [
+            MultipleTauCorrelator(nch, self.levels) for _ in range(self.blocks)
+        ]
+
+    def wants_pair_virial(self, step: int) -> bool:
+        """Every production step: the engine sums the virial in its force pass."""
+        return step > self.start
+
+    def __call__(self, sim) -> None:
+        st = sim.state
+        if st.step <= self.start:
+            return
+        b = (st.step - self.start - 1) // self.block_steps
+        if b >= self.blocks:
+            return
+        if self.grid is None:
+            self.attach(sim)
+        assert self.grid is not None
+        sums = ik_stress_sums(sim, self.grid, None, self.bonded)
+        sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random included
+        self.correlators[b].add(shear_channels(sigma, self.dim))
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Every block's correlator (exact restart)."""
+        out: dict[str, np.ndarray] = {}
+        for k, c in enumerate(self.correlators):
+            out.update(c.state_dict(f"green_kubo/{k}"))
+        return out
+
+    def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict`."""
+        for k, c in enumerate(self.correlators):
+            c.load_state_dict(d, f"green_kubo/{k}")
+
+    def modulus_blocks(self, kT: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(t, G)``: lag times [time] (K,) and ``G(t)`` per full block (B, K)."""
+        norm = self.volume / (SHEAR_NORMALISATION[self.dim] * kT)
+        rows, t = [], np.zeros(0)
+        for c in self.correlators:
+            lags, C = c.result()
+            if c.ncorr[0, 0] < self.block_steps:  # a block not (yet) complete
+                continue
+            t = lags * dt
+            rows.append(norm * C.sum(axis=1))
+        return t, np.array(rows).reshape(len(rows), t.size)
+
+
+def viscosity_integral(t: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """Running ``eta(t) = int_0^t G dt'`` on the lag grid (trapezoidal; the
+    first interval carries ``G(0) dt/2``, the instantaneous part), (..., K)."""
+    dtl = np.diff(t)
+    inc = 0.5 * (G[..., 1:] + G[..., :-1]) * dtl
+    return np.concatenate([np.zeros((*G.shape[:-1], 1)), np.cumsum(inc, axis=-1)], -1)
+
+
+def complex_modulus(
+    t: np.ndarray, G: np.ndarray, omega: np.ndarray, t_cut: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``G'(omega) = omega int_0^t_cut G sin(omega t)``, ``G''(omega) = omega
+    int_0^t_cut G cos(omega t)`` (trapezoidal on the lag grid), (..., W) each."""
+    keep = t <= t_cut
+    tt, GG = t[keep], G[..., keep]
+    w = np.asarray(omega, dtype=np.float64)[:, None]
+    s = GG[..., None, :] * np.sin(w * tt)
+    c = GG[..., None, :] * np.cos(w * tt)
+    dtl = np.diff(tt)
+
+    def trap(y: np.ndarray) -> np.ndarray:
+        return (0.5 * (y[..., 1:] + y[..., :-1]) * dtl).sum(axis=-1)
+
+    return w[:, 0] * trap(s), w[:, 0] * trap(c)
+
+
+__all__ = [
+    "N_PARTS",
+    "GreenKuboSampler",
+    "MultipleTauCorrelator",
+    "complex_modulus",
+    "levels_for",
+    "shear_channels",
+    "viscosity_integral",
+]
