@@ -353,3 +353,60 @@ def curves_png(curves: Sequence[dict]) -> bytes:
     for ax, cv in zip(axes, curves, strict=False):
         _curve_panel(ax, cv, "o-", cv.get("quantity", ""), "reference")
     return _png(fig)
+
+
+#: (x column, y column, x label, y label, log-x) of each protocol curve panel
+_PROTOCOL_PANELS = {
+    "eta_plus": [("strain", "eta_plus", "strain", "eta+", False)],
+    "eta_E_plus": [("strain", "eta_E_plus", "Hencky strain", "eta_E+", False)],
+    "eta_minus": [("time_since_stop", "eta_minus", "t - t_stop", "eta-", False)],
+    "relaxation_modulus": [("time_since_pulse", "G", "t - tau_p", "G(t)", False)],
+    "compliance": [("time", "J", "t", "J(t)", False)],
+    "rate": [("time", "rate", "t", "imposed rate", False)],
+    "lissajous": [
+        ("strain", "stress", "strain", "stress (elastic Lissajous)", False),
+        ("rate", "stress", "rate", "stress (viscous Lissajous)", False),
+    ],
+    "moduli_per_cycle": [
+        ("cycle", "G_prime", "cycle", "G'", False),
+        ("cycle", "G_double_prime", "cycle", "G''", False),
+    ],
+    "green_kubo_G": [
+        ("time", "G", "lag t", "G(t) (Green-Kubo)", True),
+        ("time", "eta_running", "lag t", "int_0^t G dt'", True),
+    ],
+    "green_kubo_moduli": [
+        ("omega", "G_prime", "omega", "G' (Green-Kubo)", True),
+        ("omega", "G_double_prime", "omega", "G'' (Green-Kubo)", True),
+    ],
+}
+
+
+def protocol_png(curves: dict[str, dict[str, list[float]]]) -> bytes | None:
+    """The curves of a time-dependent protocol or of Green-Kubo (results.json
+    ``protocol.curves``), one panel each, with their error bars; None when
+    there is nothing to draw."""
+    panels = [
+        (name, spec)
+        for name, specs in _PROTOCOL_PANELS.items()
+        if name in curves
+        for spec in specs
+        if spec[0] in curves[name] and spec[1] in curves[name]
+    ]
+    if not panels:
+        return None
+    fig, axes = _figure(len(panels))
+    for ax, (name, (xc, yc, xl, yl, logx)) in zip(axes, panels, strict=True):
+        c = curves[name]
+        x, y = np.asarray(c[xc], float), np.asarray(c[yc], float)
+        err = c.get(f"{yc}_error")
+        if err is not None:
+            ax.errorbar(x, y, yerr=np.asarray(err, float), fmt="o-", ms=3, lw=1)
+        else:
+            ax.plot(x, y, "-", lw=1)
+        if logx and np.all(x[1:] > 0):
+            ax.set_xscale("log")
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.axhline(0.0, color="0.7", lw=0.5)
+    return _png(fig)

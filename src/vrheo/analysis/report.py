@@ -123,6 +123,13 @@ def build_report(run_dir: str | Path) -> str:
         parts += _series_sections(series, eq)
     if series is not None and "chain_theta" in series and series["step"].size:
         parts.append(_chains_section(series, res, cfg, dim))
+    curves = res.get("protocol", {}).get("curves")
+    if curves:
+        png = plots.protocol_png(curves)
+        if png is not None:
+            kind = res["protocol"].get("numbers", {}).get("kind", "")
+            parts.append(f"<h2>Time-dependent rheometry ({html.escape(kind)})</h2>")
+            parts.append(_img(png, "protocol curves"))
     if (run_dir / PROFILES_NAME).exists():
         parts += _profile_sections(run_dir, series, res, cfg, dim)
     if (run_dir / SWEEP_RESULTS_NAME).exists():

@@ -235,6 +235,16 @@ def _print_derived(cfg, d) -> None:
         print(f"  velocity gradient L = {d.gradient}")
     pe = f"{d.Pe:.4g}" if math.isfinite(d.Pe) else "inf (kT = 0)"
     print(f"  U = {d.U:.4g}   Re = {d.Re:.4g}   Ma = {d.Ma:.4g}   Pe = {pe}")
+    if cfg.protocol.kind != "steady" or cfg.protocol.drive != "boundary":
+        from ..io.derived import protocol_numbers
+
+        num = protocol_numbers(cfg, d.dt, d.n_steps)
+        shown = ", ".join(
+            f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+            for k, v in num.items()
+            if v is not None
+        )
+        print(f"  protocol: {shown}")
 
 
 # -- commands ------------------------------------------

@@ -1,0 +1,330 @@
+"""Validation of the time-dependent protocols and of Green-Kubo (docs/theory.md
+section 12) for the Newtonian paper fluid (rho0 = 1, dx = 0.2, h = 0.8,
+eta = 3, c = 80, kT = 1).
+
+The reference viscosity is the fluid's own, ``FLUID_ETA_OVER_INPUT`` = 1.041
++- 0.010 times the input (boundary-free shear waves; the Lees-Edwards value
+agrees, ``test_rheometry``). Every check is at 3 combined standard errors
+(``checks``); where the documented target needs more statistics than CI
+affords, the CI test checks it at a stated lower precision and a ``slow``
+test checks the target. Numbers and commands: docs/validation.md,
+"Time-dependent protocols".
+
+CI set: ``pytest -m "validation and not slow" tests/physics/test_protocols.py -s``;
+long ones: ``pytest -m slow tests/physics/test_protocols.py -s``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from vrheo.experiment import Experiment
+from vrheo.io.config import validate_experiment
+from vrheo.measure.statistics import MeanWithError
+
+from .checks import FLUID_ETA_OVER_INPUT, check_close, check_within, t_sigma
+from .checks import seed as run_seed
+
+ETA = 3.0
+FLUID = {"rho0": 1.0, "c": 80.0, "eta": ETA, "kT": 1.0}
+BC_GEOMETRY = {"dim": 2, "l": 4.8, "l_bc": 1.6, "l_0": 0.8, "dx": 0.2}
+LE_GEOMETRY = {"dim": 2, "l": 6.4, "dx": 0.2}
+
+
+def run(sections: dict, steps: int | None = None) -> Experiment:
+    """Build and run one experiment of the paper fluid (results warnings off)."""
+    d = {"fluid": FLUID, **sections}
+    if steps is not None:
+        d["run"] = {**d.get("run", {}), "steps": steps}
+    exp = Experiment(validate_experiment(d))
+    exp.run_to()
+    return exp
+
+
+def results(exp: Experiment) -> dict:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return exp.results(include_performance=False)
+
+
+def mwe(entry: dict) -> MeanWithError:
+    return MeanWithError(entry["value"], entry["error"], n=entry.get("n_samples", 0))
+
+
+def over_replicas(values: np.ndarray) -> MeanWithError:
+    """Mean and standard error over independent replicas."""
+    v = np.asarray(values, dtype=np.float64)
+    n = v.size
+    return MeanWithError(float(v.mean()), float(v.std(ddof=1) / math.sqrt(n)),
+                         n=n, n_eff=float(n))  # fmt: skip
+
+
+# -- start-up -----------------------------------------------------------------
+def startup_replicas(seeds, steps: int, sample_every: int):
+    """sigma_xy(t) of boundary-driven start-ups from rest, (replicas, samples)."""
+    rows, t = [], None
+    for s in seeds:
+        exp = run(
+            {
+                "geometry": BC_GEOMETRY,
+                "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "N_u": 10},
+                "protocol": {"kind": "startup"},
+                "run": {"seed": s},
+                "measurement": {
+                    "equilibration": steps // 2,
+                    "sample_every": sample_every,
+                },
+            },
+            steps=steps,
+        )
+        ser = exp.recorder.series()
+        rows.append(ser["sigma_xy"])
+        t = ser["time"]
+    return t, np.array(rows)
+
+
+def window_ratio(t, S, lo, hi, plateau):
+    """``<sigma>_window / <sigma>_plateau`` with a leave-one-replica-out
+    jackknife error (the two means share the replicas)."""
+    w = S[:, (t > lo) & (t <= hi)].mean(axis=1)
+    p = S[:, (t > plateau[0]) & (t <= plateau[1])].mean(axis=1)
+    n = w.size
+    full = w.mean() / p.mean()
+    jk = np.array([np.delete(w, k).mean() / np.delete(p, k).mean() for k in range(n)])
+    sem = math.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))
+    return MeanWithError(float(full), float(sem), n=n, n_eff=float(n))
+
+
+def check_startup(t, S, max_tol_plateau: float, max_tol_window: float, windows):
+    """The plateau against the fluid's eta; each window after the rise
+    against the plateau (the unsteady-Stokes core average is a step)."""
+    n = S.shape[0]
+    k = t_sigma(n - 1) / 3.0  # replicas: Student-t 3-sigma quantile
+    plateau = (0.3, float(t[-1]))
+    p = over_replicas(S[:, (t > plateau[0])].mean(axis=1)).scaled(1 / ETA)
+    print(f"\nstart-up plateau eta/eta_in = {p} over {n} replicas")
+    check_close("start-up plateau eta/eta_in", p, FLUID_ETA_OVER_INPUT,
+                max_tol=max_tol_plateau, n_sigma=3.0 * k)  # fmt: skip
+    rise = window_ratio(t, S, 0.0, 0.01, plateau)
+    print(f"before the first imposition settles (t <= 0.01): {rise}")
+    assert rise.mean < 0.5, "the core did not start from rest"
+    for lo, hi in windows:
+        r = window_ratio(t, S, lo, hi, plateau)
+        check_close(f"eta+({lo}-{hi})/plateau", r, 1.0, max_tol=max_tol_window,
+                    n_sigma=3.0 * k)  # fmt: skip
+
+
+@pytest.mark.validation
+def test_newtonian_startup_is_a_step_ci():
+    """Boundary-driven start-up, 16 replicas of 800 steps (t = 0.62), core
+    4.8: eta+ reaches the plateau by t = 0.05 and stays (windows 0.05-0.3
+    against the plateau 0.3-0.62), plateau = the fluid's eta. CI precision:
+    12 % on the windows and 8 % on the plateau (documented targets 5 % and
+    3 %: the slow test)."""
+    t, S = startup_replicas([run_seed(300 + k) for k in range(16)], 800, 5)
+    check_startup(t, S, max_tol_plateau=0.08 * 1.041, max_tol_window=0.12,
+                  windows=[(0.05, 0.3)])  # fmt: skip
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_newtonian_startup_is_a_step():
+    """80 replicas of 1600 steps (t = 1.24), sampled every 2 steps: windows
+    0.03-0.1, 0.1-0.3, 0.3-0.62 against the plateau 0.62-1.24 within 5 %, the
+    plateau within 3 % of the fluid's eta."""
+    seeds = [run_seed(k) for k in range(40)] + [run_seed(1000 + k) for k in range(40)]
+    t, S = startup_replicas(seeds, 1600, 2)
+    n = S.shape[0]
+    k = t_sigma(n - 1) / 3.0
+    plateau = (0.62, float(t[-1]))
+    p = over_replicas(S[:, t > plateau[0]].mean(axis=1)).scaled(1 / ETA)
+    check_close("start-up plateau eta/eta_in", p, FLUID_ETA_OVER_INPUT,
+                max_tol=0.03 * 1.041, n_sigma=3.0 * k)  # fmt: skip
+    for lo, hi in [(0.03, 0.1), (0.1, 0.3), (0.3, 0.62)]:
+        r = window_ratio(t, S, lo, hi, plateau)
+        check_close(f"eta+({lo}-{hi})/plateau", r, 1.0, max_tol=0.05,
+                    n_sigma=3.0 * k)  # fmt: skip
+
+
+# -- oscillatory shear ----------------------------------------------------------
+def saos_le(omega: float, cycles: float, seed: int, gamma_dot: float = 2.5):
+    return results(
+        run(
+            {
+                "geometry": LE_GEOMETRY,
+                "flow": {
+                    "preset": "simple_shear",
+                    "method": "lees_edwards",
+                    "gamma_dot": gamma_dot,
+                },
+                "protocol": {
+                    "kind": "oscillatory",
+                    "omega": omega,
+                    "cycles": cycles,
+                    "drive": "homogeneous",
+                },
+                "run": {"seed": seed},
+                "measurement": {"equilibration": 200, "sample_every": 5},
+            }
+        )
+    )
+
+
+def check_saos(res: dict, max_tol: float, harmonic_target: float) -> None:
+    g = mwe(res["G_double_prime_over_eta_omega"])
+    print(f"\nG''/(eta_in omega) = {g}; G'/G'' = {res['G_prime_over_G_double_prime']}")
+    check_close("G''/(eta_in omega)", g, FLUID_ETA_OVER_INPUT, max_tol=max_tol)
+    check_within("G'/G'' (Newtonian 0)", mwe(res["G_prime_over_G_double_prime"]),
+                 0.0, target=0.05)  # fmt: skip
+    check_within("I3/I1 (Newtonian 0)", mwe(res["I3_over_I1"]), 0.0,
+                 target=harmonic_target)  # fmt: skip
+
+
+@pytest.mark.validation
+def test_newtonian_saos_homogeneous_drive_ci():
+    """Lees-Edwards SAOS at omega = 20 (penetration depth 0.09 box lengths:
+    far outside the boundary-driven window) with the homogeneous drive,
+    gamma_0 = 0.125, 16 cycles: G''/(eta omega) = the fluid's eta within 5 %,
+    |G'| < 0.05 G''; I3/I1 below 5 % (CI precision; target 1 %: slow)."""
+    res = saos_le(20.0, 16.0, run_seed(400))
+    check_saos(res, max_tol=0.05, harmonic_target=0.05)
+
+
+@pytest.mark.validation
+def test_newtonian_saos_boundary_drive_ci():
+    """Boundary-condition SAOS at omega = 5 (penetration depth 1.1 = 0.23 core
+    edges: the core is not homogeneous), gamma_0 = 0.2, 4.5 cycles: the core
+    average of a Newtonian stress is eta gamma_dot(t) whatever the flow inside
+    (docs/theory.md section 12), so G''/(eta omega) = the fluid's eta; CI
+    precision 10 %."""
+    res = results(
+        run(
+            {
+                "geometry": BC_GEOMETRY,
+                "flow": {"preset": "simple_shear", "gamma_dot": 1.0, "N_u": 10},
+                "protocol": {"kind": "oscillatory", "omega": 5.0, "cycles": 4.5},
+                "run": {"seed": run_seed(410)},
+                "measurement": {"equilibration": 200, "sample_every": 5},
+            }
+        )
+    )
+    g = mwe(res["G_double_prime_over_eta_omega"])
+    print(f"\nBC SAOS omega = 5: G''/(eta_in omega) = {g}")
+    k = t_sigma(int(res["G_double_prime"]["n_samples"]) - 1) / 3.0
+    check_close("BC G''/(eta_in omega)", g, FLUID_ETA_OVER_INPUT, max_tol=0.10,
+                n_sigma=3.0 * k)  # fmt: skip
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_newtonian_saos_harmonics_below_one_percent():
+    """Lees-Edwards SAOS at omega = 20, 4 replicas of 64 cycles: I3/I1 < 1 %
+    resolved at 3 sigma, G''/(eta omega) within 5 % of the fluid's eta."""
+    rs = [saos_le(20.0, 64.0, run_seed(420 + k)) for k in range(4)]
+    for key in ("G_double_prime_over_eta_omega", "G_prime_over_G_double_prime",
+                "I3_over_I1"):  # fmt: skip
+        vals = [r[key]["value"] for r in rs]
+        print(f"\n{key}: {vals}")
+    g = over_replicas([r["G_double_prime_over_eta_omega"]["value"] for r in rs])
+    check_close("G''/(eta_in omega)", g, FLUID_ETA_OVER_INPUT, max_tol=0.05)
+    i3 = over_replicas([r["I3_over_I1"]["value"] for r in rs])
+    check_within("I3/I1", i3, 0.0, target=0.01, n_sigma=t_sigma(3))
+
+
+# -- Green-Kubo -----------------------------------------------------------------
+def green_kubo(dt: float, steps: int, seed: int, blocks: int = 8) -> dict:
+    return results(
+        run(
+            {
+                "geometry": LE_GEOMETRY,
+                "run": {"dt": dt, "seed": seed},
+                "measurement": {
+                    "equilibration": 1000,
+                    "sample_every": 100,
+                    "green_kubo": True,
+                    "green_kubo_blocks": blocks,
+                    "green_kubo_max_lag": 0.5,
+                },
+            },
+            steps=steps,
+        )
+    )
+
+
+@pytest.mark.validation
+def test_green_kubo_viscosity_ci():
+    """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 40 000 steps in
+    8 blocks: eta_0 = the fluid's eta; CI precision 15 % (target 5 %: slow)."""
+    res = green_kubo(5e-4, 41000, run_seed(500))
+    r = mwe(res["eta_0_green_kubo_over_eta"])
+    print(f"\nGreen-Kubo eta_0/eta_in = {r}")
+    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.15,
+                n_sigma=t_sigma(7))  # fmt: skip
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_green_kubo_viscosity_independent_of_dt():
+    """dt = 5e-4 and 2.5e-4, 60 time units each: eta_0 within 5 % of the
+    fluid's eta at both, and the two agree (the random stress's one-step
+    spike counted once: docs/theory.md section 12)."""
+    a = mwe(
+        green_kubo(5e-4, 121000, run_seed(510), blocks=16)["eta_0_green_kubo_over_eta"]
+    )
+    b = mwe(
+        green_kubo(2.5e-4, 241000, run_seed(520), blocks=16)[
+            "eta_0_green_kubo_over_eta"
+        ]
+    )
+    print(f"\nGK eta_0/eta_in: dt 5e-4 {a}; dt 2.5e-4 {b}")
+    k = t_sigma(15)
+    check_close("GK eta_0/eta_in dt=5e-4", a, FLUID_ETA_OVER_INPUT, 0.05, k)
+    check_close("GK eta_0/eta_in dt=2.5e-4", b, FLUID_ETA_OVER_INPUT, 0.05, k)
+    check_close("GK dt 5e-4 - 2.5e-4", a, b, 0.07, k)
+
+
+# -- creep ----------------------------------------------------------------------
+def creep(steps: int, equilibration: int, seed: int) -> dict:
+    return results(
+        run(
+            {
+                "geometry": BC_GEOMETRY,
+                "flow": {"preset": "simple_shear", "gamma_dot": 1.5, "N_u": 10},
+                "protocol": {"kind": "creep", "stress": 3.123, "response_time": 0.2},
+                "run": {"seed": seed},
+                "measurement": {"equilibration": equilibration, "sample_every": 5},
+            },
+            steps=steps,
+        )
+    )
+
+
+#: the rate the flat flow curve gives for sigma_0 = 3.123: sigma_0/(1.041 eta)
+CREEP_RATE = MeanWithError(3.123 / (ETA * 1.041), 3.123 / (ETA * 1.041) * 0.010 / 1.041)
+
+
+@pytest.mark.validation
+def test_newtonian_creep_rate_ci():
+    """Creep at sigma_0 = 3.123 from a first guess 50 % too fast: after 5
+    controller times the rate is sigma_0/eta_fluid = 1.0; CI precision 10 %
+    (target 3 %: slow)."""
+    res = creep(5000, 1300, run_seed(600))
+    r = mwe(res["creep_rate"])
+    print(f"\ncreep rate = {r} (flat flow curve: {CREEP_RATE})")
+    check_close("creep rate", r, CREEP_RATE, max_tol=0.10)
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_newtonian_creep_rate():
+    """4 replicas of 12 000 steps: the settled rate within 3 % of
+    sigma_0/eta_fluid."""
+    rates = [creep(12000, 1300, run_seed(610 + k))["creep_rate"]["value"]
+             for k in range(4)]  # fmt: skip
+    r = over_replicas(rates)
+    print(f"\ncreep rates {rates}: {r}")
+    check_close("creep rate", r, CREEP_RATE, max_tol=0.03, n_sigma=t_sigma(3))
