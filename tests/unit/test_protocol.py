@@ -76,6 +76,7 @@ class _Sim:
         rng = np.random.default_rng(1)
         pos = rng.uniform(0, 4, size=(n, 2))
         self.state = State(Box((4.0, 4.0)), pos, np.zeros((n, 2)), mass=1.0)
+        self.L = np.array([4.0, 4.0, 1.0])
 
 
 def test_homogeneous_drive_adds_the_change_of_the_target():
@@ -90,6 +91,21 @@ def test_homogeneous_drive_adds_the_change_of_the_target():
     # the velocities carry (a(t) - a(0)) v_0(x): the target less its initial value
     expected = (amp(0.4) - amp(0.0)) * base(st.pos)
     np.testing.assert_allclose(st.vel, expected, atol=1e-12)
+    # a non-linear field on the rows of a box only: the same rule
+    st.vel[:] = 0.0
+    wavy = pr.HomogeneousDrive(
+        lambda x: np.stack([np.sin(x[:, 1]), 0 * x[:, 0], 0 * x[:, 0]], axis=1),
+        amp,
+        (np.zeros(3), np.array([4.0, 2.0, 1.0])),
+    )
+    wavy.last = amp(0.25)
+    st.time = 0.4
+    wavy(sim)
+    low = st.pos[:, 1] < 2.0
+    np.testing.assert_allclose(
+        st.vel[low, 0], (amp(0.4) - amp(0.25)) * np.sin(st.pos[low, 1]), atol=1e-12
+    )
+    assert np.all(st.vel[~low] == 0.0)
 
 
 def _le_sim(amplitude, gamma_dot=1.0):
@@ -260,6 +276,15 @@ RUNS = {
     "step": ({"kind": "step", "strain": 0.05, "pulse": 0.02}, {}),
     "oscillatory": ({"kind": "oscillatory", "omega": 60.0, "cycles": 2.5}, {}),
     "creep": ({"kind": "creep", "stress": 3.0}, {}),
+    "startup_planar_extension": (
+        {"kind": "startup"},
+        {"flow": {"preset": "planar_extension", "epsilon_dot": 1.0}},
+    ),
+    "oscillatory_nodal_velocities_homogeneous": (
+        {"kind": "oscillatory", "omega": 60.0, "cycles": 2.5, "drive": "homogeneous"},
+        {"flow": {"nodal_velocities": [[-1.0, 0.0], [1.0, 0.0], [-1.0, 0.0],
+                                       [1.0, 0.0]]}},
+    ),
     "oscillatory_le_homogeneous": (
         {"kind": "oscillatory", "omega": 60.0, "drive": "homogeneous"},
         {"flow": {"preset": "simple_shear", "gamma_dot": 1.0,
@@ -269,7 +294,9 @@ RUNS = {
 }  # fmt: skip
 MAIN = {"startup": "eta_s", "cessation": None, "step": "eta_0_step",
         "oscillatory": "G_double_prime", "creep": "creep_rate",
-        "oscillatory_le_homogeneous": "G_double_prime"}  # fmt: skip
+        "oscillatory_le_homogeneous": "G_double_prime",
+        "startup_planar_extension": "eta_E_plus_plateau",
+        "oscillatory_nodal_velocities_homogeneous": "G_double_prime"}  # fmt: skip
 
 
 @pytest.mark.parametrize("case", sorted(RUNS))
@@ -292,7 +319,7 @@ def test_protocol_runs_give_results_and_curves(case):
     assert block["numbers"]["kind"] == proto["kind"] and block["curves"]
     if MAIN[case] is not None:
         assert math.isfinite(res[MAIN[case]]["value"])
-    if proto["kind"] == "startup":  # from rest: no mean flow in the first sample
+    if case == "startup":  # from rest: no mean flow in the first sample
         assert abs(s["sigma_xy"][0]) < abs(res["eta_s"]["value"])
 
 

@@ -64,13 +64,10 @@ def _load(path: str, steps: int | None = None):
                 raise ConfigProblems(
                     [Problem("--steps", steps, "an integer >= 1")], path
                 )
-            data = cfg.model_dump()
-            data["run"]["steps"] = int(steps)
-            data["run"]["time"] = None
-            eq = data["measurement"]["equilibration"]
-            if eq >= steps:  # a short trial run keeps the second half
-                data["measurement"]["equilibration"] = steps // 2
-            from ..io.config import validate_experiment
+            from ..io.config import override_steps, validate_experiment
+
+            # a short trial run keeps the second half as production
+            data = override_steps(cfg.model_dump(), steps)
 
             cfg = validate_experiment(data, Path(path).parent)
     except ConfigProblems as exc:

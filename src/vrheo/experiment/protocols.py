@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..flow.domain import REGION_BUFFER
 from ..flow.protocol import Amplitude, Controlled, CreepController, HomogeneousDrive
 from ..io.derived import creep_response_time
 
@@ -72,16 +71,13 @@ def add_protocol_ops(exp: Experiment, ops: ProtocolOps) -> None:
         return
     if cfg.protocol.drive == "homogeneous":
         if exp.domain is None:  # Lees-Edwards: the whole periodic box
-            base = exp.sim.unit_profile
+            base = exp.sim.unit_profile()
             ops.drive = HomogeneousDrive(base, amp)
         else:
+            # core and shell: the outer box of the shell (not the buffer)
             domain = exp.domain
             field = exp.field.base
-
-            def inner(pos: np.ndarray) -> np.ndarray:
-                return domain.classify(pos) != REGION_BUFFER
-
-            ops.drive = HomogeneousDrive(field, amp, select=inner)
+            ops.drive = HomogeneousDrive(field, amp, (domain.bc_lo, domain.bc_hi))
         exp.sim.add(ops.drive)
     if cfg.protocol.kind == "creep":
         assert isinstance(amp, Controlled) and cfg.protocol.stress is not None
@@ -111,11 +107,13 @@ def green_kubo_sampler(exp: Experiment) -> Any:
     n_prod = exp.derived.n_steps - m.equilibration
     block = n_prod // m.green_kubo_blocks
     dt = exp.derived.dt
-    max_lag = (
-        max(1, round(m.green_kubo_max_lag / dt))
+    fl = exp.cfg.fluid
+    lag_time = (
+        m.green_kubo_max_lag
         if m.green_kubo_max_lag is not None
-        else max(16, block // 10)
+        else exp.cfg.h**2 * fl.rho0 / fl.eta
     )
+    max_lag = min(max(16, round(lag_time / dt)), max(16, block))
     bonded = None if exp.bonds is None else exp.bonds.pair_forces
     return GreenKuboSampler(
         n_prod, m.equilibration, max_lag, m.green_kubo_blocks, bonded=bonded

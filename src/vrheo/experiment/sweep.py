@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.config import override_steps
 from .rundir import resume_run, start_run
 
 
@@ -258,9 +259,7 @@ def _member_tasks(members: list, out_dir, steps: int | None) -> list[tuple]:
         if d["run"]["threads"] is None:
             d["run"]["threads"] = 1
         if steps is not None:
-            d["run"]["steps"], d["run"]["time"] = int(steps), None
-            if d["measurement"]["equilibration"] >= steps:
-                d["measurement"]["equilibration"] = int(steps) // 2
+            override_steps(d, steps)
         tasks.append((m, d, str(out_dir / "members" / m.name)))
     return tasks
 

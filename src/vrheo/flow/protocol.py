@@ -43,9 +43,10 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from ..errors import ConfigError
-from .fields import VelocityField
+from .fields import LinearFlow, VelocityField
 
 if TYPE_CHECKING:
     from ..operations import SimulationView
@@ -209,11 +210,33 @@ def _zero() -> float:
     return 0.0
 
 
+@njit(cache=True)
+def add_linear_drive(pos, vel, frozen, lo, hi, G, xc, vc, da, dim):
+    """``v_i += da [v_c + G (x_i - x_c)]`` for the mobile particles inside the
+    box ``[lo, hi)`` (per axis < dim)."""
+    for i in range(pos.shape[0]):
+        if frozen[i] != 0:
+            continue
+        inside = True
+        for a in range(dim):
+            if pos[i, a] < lo[a] or pos[i, a] >= hi[a]:
+                inside = False
+        if not inside:
+            continue
+        for a in range(dim):
+            v = vc[a]
+            for b in range(dim):
+                v += G[a, b] * (pos[i, b] - xc[b])
+            vel[i, a] += da * v
+
+
 class HomogeneousDrive:
     """Post-step updater: ``v_i += [a(t_{n+1}) - a(t_n)] v_0(x_i)`` for the
-    mobile particles of the driven region (``select(pos)``; None = all).
+    mobile particles of the driven box ``[lo, hi)`` (None: all particles).
 
-    It runs before the shell imposition (both are updaters; it is added
+    A linear ``v_0`` (a ``LinearFlow``: the presets, the Lees-Edwards profile)
+    is added by one compiled pass; any other field is evaluated on the driven
+    rows. It runs before the shell imposition (both are updaters; it is added
     first), so the imposition then resets the shell to the new target.
     """
 
@@ -224,11 +247,11 @@ class HomogeneousDrive:
         self,
         base: Callable[[np.ndarray], np.ndarray],
         amplitude: Amplitude,
-        select: Callable[[np.ndarray], np.ndarray] | None = None,
+        box: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.base = base
         self.amplitude = amplitude
-        self.select = select
+        self.box = box
         self.last = amplitude.initial
 
     def __call__(self, sim: SimulationView) -> None:
@@ -238,12 +261,17 @@ class HomogeneousDrive:
         self.last = a
         if da == 0.0:
             return
-        rows = st.frozen == 0
-        if self.select is not None:
-            rows &= self.select(st.pos)
-        idx = np.flatnonzero(rows)
         D = st.dim
-        st.vel[idx, :D] += da * np.asarray(self.base(st.pos[idx]))[:, :D]
+        lo, hi = self.box if self.box is not None else (np.zeros(3), sim.L)
+        base = self.base
+        if isinstance(base, LinearFlow):
+            add_linear_drive(
+                st.pos, st.vel, st.frozen, lo, hi, base.L, base.x_c, base.v_c, da, D
+            )
+            return
+        inside = np.all((st.pos[:, :D] >= lo[:D]) & (st.pos[:, :D] < hi[:D]), axis=1)
+        idx = np.flatnonzero(inside & (st.frozen == 0))
+        st.vel[idx, :D] += da * np.asarray(base(st.pos[idx]))[:, :D]
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The last amplitude applied (exact restart)."""

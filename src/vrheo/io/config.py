@@ -128,6 +128,19 @@ def validate_experiment(
     return cfg
 
 
+def override_steps(data: dict[str, Any], steps: int) -> dict[str, Any]:
+    """A config dict (``model_dump``) run for ``steps`` steps instead of its
+    own length (``--steps``, sweeps): ``run.time`` and an oscillatory
+    protocol's ``cycles`` are dropped, and an equilibration as long as the run
+    becomes half of it."""
+    data["run"]["steps"], data["run"]["time"] = int(steps), None
+    if data.get("protocol", {}).get("cycles") is not None:
+        data["protocol"]["cycles"] = None
+    if data["measurement"]["equilibration"] >= steps:
+        data["measurement"]["equilibration"] = int(steps) // 2
+    return data
+
+
 def load_experiment(path: str | Path) -> ExperimentConfig:
     """Load and validate an experiment file (TOML/YAML/JSON).
 

@@ -434,8 +434,10 @@ class MeasurementConfig(BaseModel):
     green_kubo_max_lag: float | None = Field(
         None,
         gt=0,
-        description="longest lag of the Green-Kubo correlators [time]; default "
-        "a tenth of a block",
+        description="longest lag of the Green-Kubo correlators [time], the "
+        "upper limit of the eta_0 integral; default one kernel diffusion time "
+        "h^2 rho0/eta (set a few relaxation times of the fluid: the error "
+        "grows with it)",
     )
     green_kubo_blocks: int = Field(
         8, ge=2, description="blocks of the Green-Kubo error bars (one correlator each)"

@@ -81,6 +81,32 @@ def correlator_add(w, shift, head, count, corr, ncorr, acc, nacc, p, m):
         nacc[k] = 0
 
 
+@njit(cache=True)
+def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
+    """Whole-box total stress ``-(sum_i m v v + sum_pairs f (x) r)/V`` (3, 3)
+    from the engine's per-row fused virial (N, 27: conservative, dissipative,
+    random parts) of this step; the same numbers as ``ik_stress_sums`` over
+    the box as one bin, summed in one pass without Python overhead."""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = 0.0
+    n = pair_virial.shape[0]
+    for i in range(n):
+        for a in range(dim):
+            for b in range(dim):
+                k = 3 * a + b
+                out[a, b] += (
+                    pair_virial[i, k] + pair_virial[i, 9 + k] + pair_virial[i, 18 + k]
+                )
+        if frozen[i] == 0:
+            for a in range(dim):
+                for b in range(dim):
+                    out[a, b] += mass[i] * vel[i, a] * vel[i, b]
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = -out[a, b] / volume
+
+
 class MultipleTauCorrelator:
     """Online autocorrelation of ``channels`` series at log-spaced lags.
 
@@ -186,12 +212,14 @@ class GreenKuboSampler:
         self.start = int(start)
         self.blocks = int(blocks)
         self.block_steps = max(1, int(n_steps) // self.blocks)
+        self.max_lag = int(max_lag)
         self.levels = levels_for(max_lag)
         self.bonded = bonded
         self.correlators: list[MultipleTauCorrelator] = []
         self.grid: BinGrid | None = None
         self.dim = 0
         self.volume = 0.0
+        self._sigma = np.zeros((3, 3))
 
     def attach(self, sim) -> None:
         """The whole box as one bin; one correlator per block."""
@@ -218,8 +246,16 @@ class GreenKuboSampler:
         if self.grid is None:
             self.attach(sim)
         assert self.grid is not None
-        sums = ik_stress_sums(sim, self.grid, None, self.bonded)
-        sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random included
+        if self.bonded is None and sim.pair_virial_step == st.step:
+            # the engine summed this step's virial in its force pass
+            sigma = self._sigma
+            box_stress_from_virial(
+                sim.pair_virial, st.vel, st.mass, st.frozen, st.dim, self.volume,
+                sigma,
+            )  # fmt: skip
+        else:
+            sums = ik_stress_sums(sim, self.grid, None, self.bonded)
+            sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random too
         self.correlators[b].add(shear_channels(sigma, self.dim))
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -235,13 +271,16 @@ class GreenKuboSampler:
             c.load_state_dict(d, f"green_kubo/{k}")
 
     def modulus_blocks(self, kT: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(t, G)``: lag times [time] (K,) and ``G(t)`` per full block (B, K)."""
+        """``(t, G)``: lag times up to ``max_lag`` [time] (K,) and ``G(t)`` per
+        complete block (B, K)."""
         norm = self.volume / (SHEAR_NORMALISATION[self.dim] * kT)
         rows, t = [], np.zeros(0)
         for c in self.correlators:
             lags, C = c.result()
             if c.ncorr[0, 0] < self.block_steps:  # a block not (yet) complete
                 continue
+            keep = lags <= self.max_lag
+            lags, C = lags[keep], C[keep]
             t = lags * dt
             rows.append(norm * C.sum(axis=1))
         return t, np.array(rows).reshape(len(rows), t.size)

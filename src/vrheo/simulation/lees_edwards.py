@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
+from ..flow.fields import LinearFlow
 from .simulation import Simulation
 
 
@@ -80,11 +81,12 @@ class LeesEdwardsSimulation(Simulation):
         out[:, 0] = self.rate(self.state.time) * (pos[:, 1] - self.y_centre)
         return out
 
-    def unit_profile(self, pos: np.ndarray) -> np.ndarray:
+    def unit_profile(self) -> LinearFlow:
         """The profile at full amplitude, ``(gamma_dot (y - L_y/2), 0, 0)``."""
-        out = np.zeros((pos.shape[0], 3))
-        out[:, 0] = self.gamma_dot * (pos[:, 1] - self.y_centre)
-        return out
+        G = np.zeros((3, 3))
+        G[0, 1] = self.gamma_dot
+        xc = np.array([0.0, self.y_centre, 0.0])
+        return LinearFlow(G, x_c=xc, dim=self.state.dim)
 
     @property
     def velocity_gradient(self) -> np.ndarray:
