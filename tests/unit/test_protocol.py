@@ -30,6 +30,8 @@ AMPLITUDES = {
     "cessation": pr.Cessation(0.3),
     "step": pr.StepPulse(2.5, 0.2),
     "oscillatory": pr.Oscillation(7.0, 0.5),
+    "startup_after_rest": pr.StartUp(0.3),
+    "step_after_rest": pr.StepPulse(2.5, 0.2, 0.4),
 }
 
 

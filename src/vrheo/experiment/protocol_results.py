@@ -59,7 +59,8 @@ def startup_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curve
     r0 = float(exp.cfg.main_rate() or 1.0)
     y = _signal(exp, s) / r0
     n = exp.cfg.protocol.curve_points
-    curve = ve.binned_curve(s["strain"], y, n)
+    on = s["time"] > (exp.cfg.protocol.t_start or 0.0)  # after the rest
+    curve = ve.binned_curve(s["strain"][on], y[on], n)
     prod = exp.recorder.production()
     plateau = mean_with_error(_signal(exp, prod) / r0, equilibrate=False)
     ov = ve.overshoot(curve, plateau)
@@ -101,10 +102,13 @@ def step_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curves:
     p = exp.cfg.protocol
     gamma0 = float(p.strain or 0.0)
     y = _signal(exp, s) / gamma0
-    keep = s["time"] > p.pulse
-    curve = ve.binned_curve(s["time"][keep] - p.pulse, y[keep], p.curve_points)
-    T = float(s["time"][-1])
-    m = mean_with_error(y, equilibrate=False).scaled(T)
+    t0 = p.t_start or 0.0
+    assert p.pulse is not None  # the checks
+    keep = s["time"] > t0 + p.pulse
+    curve = ve.binned_curve(s["time"][keep] - t0 - p.pulse, y[keep], p.curve_points)
+    on = s["time"] > t0
+    T = float(s["time"][-1]) - t0
+    m = mean_with_error(y[on], equilibrate=False).scaled(T)
     _put(t, "eta_0_step", m, u["viscosity"], "int_0^T sigma dt / gamma_0 (the "
          "integral of G(t): eta_0 once G has decayed)")  # fmt: skip
     return {"relaxation_modulus": curve.as_dict("time_since_pulse", "G")}

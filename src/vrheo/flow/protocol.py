@@ -15,11 +15,11 @@ rate of the flow table.
 
 * ``steady``: ``a = 1`` (vrheo's default; no wrapper is built, so steady runs
   are unchanged);
-* ``startup``: from rest, ``a = 0`` at ``t = 0`` and 1 for ``t > 0``;
+* ``startup``: from rest, ``a = 0`` up to ``t_start`` (default 0) and 1 after;
 * ``cessation``: steady (starting in the steady state), ``a = 0`` for
   ``t > t_stop``;
-* ``step``: a pulse ``a = gamma_0 / (r_0 tau_p)`` for ``0 < t <= tau_p``, 0
-  after: a strain ``gamma_0`` applied in ``tau_p``;
+* ``step``: a pulse ``a = gamma_0 / (r_0 tau_p)`` for ``0 < t - t_start <=
+  tau_p``, 0 otherwise: a strain ``gamma_0`` applied in ``tau_p``;
 * ``oscillatory``: ``a = s cos(omega t)``, so ``gamma(t) = gamma_0
   sin(omega t)`` with ``gamma_0 = s r_0 / omega``;
 * ``creep``: ``a`` set at every sample by :class:`CreepController`, an
@@ -79,15 +79,25 @@ class Amplitude:
 
 
 class StartUp(Amplitude):
-    """``a = 0`` at ``t <= 0``, 1 after: the flow switched on from rest."""
+    """``a = 0`` at ``t <= t_start``, 1 after: the flow switched on from rest
+    (after a rest of ``t_start``, e.g. for chains to relax)."""
 
     kind = "startup"
 
+    def __init__(self, t_start: float = 0.0) -> None:
+        if not (math.isfinite(t_start) and t_start >= 0):
+            raise ConfigError("protocol.t_start", t_start, "a time >= 0")
+        self.t_start = float(t_start)
+
     def __call__(self, t: float) -> float:
-        return 1.0 if t > 0.0 else 0.0
+        return 1.0 if t > self.t_start else 0.0
 
     def integral(self, t: float) -> float:
-        return max(t, 0.0)
+        return max(t - self.t_start, 0.0)
+
+    @property
+    def initial(self) -> float:
+        return 0.0
 
 
 class Cessation(Amplitude):
@@ -108,25 +118,30 @@ class Cessation(Amplitude):
 
 
 class StepPulse(Amplitude):
-    """``a = level`` for ``0 < t <= pulse``, 0 otherwise (a step strain)."""
+    """``a = level`` for ``t_start < t <= t_start + pulse``, 0 otherwise (a
+    step strain after a rest of ``t_start``)."""
 
     kind = "step"
 
-    def __init__(self, level: float, pulse: float) -> None:
+    def __init__(self, level: float, pulse: float, t_start: float = 0.0) -> None:
         if not (math.isfinite(level) and level != 0):
             raise ConfigError("protocol.strain", level, "a strain != 0")
         if not (math.isfinite(pulse) and pulse > 0):
             raise ConfigError("protocol.pulse", pulse, "a duration > 0")
+        if not (math.isfinite(t_start) and t_start >= 0):
+            raise ConfigError("protocol.t_start", t_start, "a time >= 0")
         self.level = float(level)
         self.pulse = float(pulse)
+        self.t_start = float(t_start)
         # comparisons on the accumulated clock: allow its round-off
-        self._eps = 1e-9 * self.pulse
+        self._eps = 1e-9 * (self.pulse + self.t_start)
 
     def __call__(self, t: float) -> float:
-        return self.level if 0.0 < t <= self.pulse + self._eps else 0.0
+        s = t - self.t_start
+        return self.level if self._eps < s <= self.pulse + self._eps else 0.0
 
     def integral(self, t: float) -> float:
-        return self.level * min(max(t, 0.0), self.pulse)
+        return self.level * min(max(t - self.t_start, 0.0), self.pulse)
 
     @property
     def initial(self) -> float:

@@ -167,12 +167,12 @@ def protocol_amplitude(cfg: ExperimentConfig, n_steps: int, dt: float):
     if p.kind == "steady":
         return None
     if p.kind == "startup":
-        return pr.StartUp()
+        return pr.StartUp(p.t_start or 0.0)
     if p.kind == "cessation":
         return pr.Cessation(p.t_stop if p.t_stop is not None else 0.5 * n_steps * dt)
     if p.kind == "step":
         assert p.strain is not None and p.pulse is not None  # the checks
-        return pr.StepPulse(cfg.amplitude_scale(), p.pulse)
+        return pr.StepPulse(cfg.amplitude_scale(), p.pulse, p.t_start or 0.0)
     if p.kind == "oscillatory":
         assert p.omega is not None  # the checks
         return pr.Oscillation(p.omega, cfg.amplitude_scale())

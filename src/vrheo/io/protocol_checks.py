@@ -14,14 +14,14 @@ from .schema import ExperimentConfig
 #: the keys each kind may set (besides kind, drive, curve_points)
 KIND_KEYS = {
     "steady": (),
-    "startup": (),
+    "startup": ("t_start",),
     "cessation": ("t_stop",),
-    "step": ("strain", "pulse"),
+    "step": ("strain", "pulse", "t_start"),
     "oscillatory": ("omega", "strain_amplitude", "cycles", "skip_cycles"),
     "creep": ("stress", "response_time"),
 }
-_OPTIONAL = ("t_stop", "strain", "pulse", "omega", "strain_amplitude", "cycles",
-             "stress", "response_time")  # fmt: skip
+_OPTIONAL = ("t_start", "t_stop", "strain", "pulse", "omega", "strain_amplitude",
+             "cycles", "stress", "response_time")  # fmt: skip
 
 
 def check_protocol(cfg: ExperimentConfig) -> list[Problem]:

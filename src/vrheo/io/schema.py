@@ -329,6 +329,12 @@ class ProtocolConfig(BaseModel):
         "every step also adds the change of the target to every particle of "
         "the core and shell (the whole box for Lees-Edwards)",
     )
+    t_start: float | None = Field(
+        None,
+        ge=0,
+        description="startup, step: rest before the flow starts [time] (e.g. "
+        "for chains to relax); default 0",
+    )
     t_stop: float | None = Field(
         None, gt=0, description="cessation: time the flow stops [time]; default "
         "half the run",
