@@ -333,3 +333,14 @@ def test_startup_begins_at_rest_and_steady_begins_at_the_target():
     vs = steady.sim.state.vel[top, 0].mean()
     v0 = start.sim.state.vel[top, 0].mean()
     assert vs > 1.0 and abs(v0) < 0.3
+
+
+def test_steps_override_drops_the_cycles():
+    from vrheo.io.config import override_steps
+
+    d = {**BASE, "run": {}, "measurement": {"equilibration": 500}}
+    d["protocol"] = {"kind": "oscillatory", "omega": 5.0, "cycles": 3.0}
+    data = override_steps(validate_experiment(d).model_dump(), 40)
+    cfg = validate_experiment(data)
+    assert cfg.run.steps == 40 and cfg.protocol.cycles is None
+    assert cfg.measurement.equilibration == 20

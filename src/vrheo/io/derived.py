@@ -180,9 +180,12 @@ def protocol_amplitude(cfg: ExperimentConfig, n_steps: int, dt: float):
 
 
 def creep_response_time(cfg: ExperimentConfig) -> float:
-    """The creep controller's ``tau_c``: ``protocol.response_time`` or ten
-    slowest momentum-diffusion times ``l^2/(pi^2 nu)`` of the driven length
-    ``l`` (the core edge; the box edge y for Lees-Edwards), ``nu = eta/rho0``."""
+    """The creep controller's ``tau_c``: ``protocol.response_time`` or the
+    slowest momentum-diffusion time ``l^2/(pi^2 nu)`` of the driven length
+    ``l`` (the core edge; the box edge y for Lees-Edwards), ``nu = eta/rho0``
+    (0.78 for the paper fluid and a 4.8 core: well above the ~0.03 a
+    Newtonian core stress needs to follow the rate; set it above the
+    relaxation time of a viscoelastic fluid)."""
     p = cfg.protocol
     if p.response_time is not None:
         return float(p.response_time)
@@ -191,7 +194,7 @@ def creep_response_time(cfg: ExperimentConfig) -> float:
     else:
         ell = float(np.min(cfg.core_lengths))
     nu = cfg.fluid.eta / cfg.fluid.rho0
-    return 10.0 * ell * ell / (math.pi**2 * nu)
+    return ell * ell / (math.pi**2 * nu)
 
 
 def protocol_numbers(cfg: ExperimentConfig, dt: float, n_steps: int) -> dict[str, Any]:

@@ -372,8 +372,9 @@ class ProtocolConfig(BaseModel):
         None,
         gt=0,
         description="creep: controller time tau_c [time] (filter tau_c/4; "
-        "settles in ~3 tau_c); default 10 l^2/(pi^2 nu), l the core edge "
-        "(box edge y for Lees-Edwards)",
+        "settles in ~3 tau_c); default l^2/(pi^2 nu), l the core edge "
+        "(box edge y for Lees-Edwards); keep it above the fluid's relaxation "
+        "time",
     )
     curve_points: int = Field(
         40, ge=2, description="time bins of the transient curves (eta+, G(t), J(t))"
