@@ -216,17 +216,14 @@ def test_newtonian_saos_boundary_drive_ci():
 @pytest.mark.validation
 @pytest.mark.slow
 def test_newtonian_saos_harmonics_below_one_percent():
-    """Lees-Edwards SAOS at omega = 20, 4 replicas of 64 cycles: I3/I1 < 1 %
-    resolved at 3 sigma, G''/(eta omega) within 5 % of the fluid's eta."""
-    rs = [saos_le(20.0, 64.0, run_seed(420 + k)) for k in range(4)]
-    for key in ("G_double_prime_over_eta_omega", "G_prime_over_G_double_prime",
-                "I3_over_I1"):  # fmt: skip
-        vals = [r[key]["value"] for r in rs]
-        print(f"\n{key}: {vals}")
-    g = over_replicas([r["G_double_prime_over_eta_omega"]["value"] for r in rs])
-    check_close("G''/(eta_in omega)", g, FLUID_ETA_OVER_INPUT, max_tol=0.05)
-    i3 = over_replicas([r["I3_over_I1"]["value"] for r in rs])
-    check_within("I3/I1", i3, 0.0, target=0.01, n_sigma=t_sigma(3))
+    """Lees-Edwards SAOS at omega = 20 with the homogeneous drive, one run of
+    256 cycles (80 time units): I3/I1 < 1 % with 3 jackknife errors added
+    (the ratio of the cycle-mean coefficients; its noise floor falls as
+    1/sqrt(T) whatever omega), G''/(eta omega) within 5 % of the fluid's eta,
+    abs(G') < 0.05 G''."""
+    res = saos_le(20.0, 256.0, run_seed(420))
+    check_saos(res, max_tol=0.05, harmonic_target=0.01)
+    print(f"I5/I1 = {res['I5_over_I1']}")
 
 
 # -- Green-Kubo -----------------------------------------------------------------
@@ -392,3 +389,60 @@ def test_melt_startup_overshoot():
 
     check_greater("melt overshoot eta+(3-6) - eta+(10-15)", d, 0.0,
                   n_sigma=t_sigma(31))  # fmt: skip
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_melt_extensional_startup_rises_above_four_eta_0():
+    """Boundary-condition planar-extension start-up of the N = 4 melt
+    (lambda_max = 1.5 h, the extensional flow-curve melt), eps_dot = 2, 8 h
+    core measured in its central 4 h, a rest of 2 time units, replicas to
+    Hencky strain 4: eta_E+ at Hencky strain 2-4 exceeds 4 eta_0 = 24.0 +- 0.8
+    (eta_0 = 6.01 +- 0.20, the Lees-Edwards plateau at gamma_dot = 0.1) by
+    more than 3 standard errors: strain hardening. 16 replicas (~35 min on
+    one core); the recorded 4-replica run resolved 2.3 sigma only
+    (docs/validation.md): replica errors, since a replica's own error bar is
+    ~3x too small over 1.5 relaxation times of chain stress."""
+    rows, t = [], None
+    for s in [run_seed(1 + k) for k in range(16)]:
+        exp = Experiment(
+            validate_experiment(
+                {
+                    "fluid": {**FLUID, "chains": {"N": 4, "phi_p": 1.0}},
+                    "geometry": {
+                        "dim": 2,
+                        "l": 6.4,
+                        "l_bc": 1.6,
+                        "l_0": 3.0,
+                        "dx": 0.2,
+                    },
+                    "flow": {
+                        "preset": "planar_extension",
+                        "epsilon_dot": 2.0,
+                        "N_u": 10,
+                    },
+                    "protocol": {"kind": "startup", "t_start": 2.0},
+                    "run": {"steps": 8000, "dt": 5e-4, "seed": s},
+                    "measurement": {
+                        "equilibration": 6000,
+                        "sample_every": 5,
+                        "bins": 1,
+                        "core_margin": 1.6,
+                    },
+                }
+            )
+        )
+        exp.run_to()
+        ser = exp.recorder.series()
+        rows.append(ser["sigma_xx"] - ser["sigma_yy"])
+        t = ser["time"]
+    N = np.array(rows)
+    hencky = (t - 2.0) * 2.0
+    late = over_replicas(N[:, hencky > 2.0].mean(axis=1) / 2.0)
+    early = over_replicas(N[:, (hencky > 0.05) & (hencky <= 0.5)].mean(axis=1) / 2.0)
+    print(f"\nmelt eta_E+: Hencky 0.05-0.5 {early}; Hencky 2-4 {late}")
+    from .checks import check_greater
+
+    four_eta_0 = MeanWithError(24.04, 0.80)
+    check_greater("melt eta_E+(Hencky 2-4) - 4 eta_0", late, four_eta_0,
+                  n_sigma=t_sigma(15))  # fmt: skip
