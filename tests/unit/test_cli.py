@@ -74,6 +74,12 @@ BAD = {
         '[flow]\nfield_file = "nowhere.npy"\n[run]\nsteps = 10\n',
         "flow.field_file",
     ),
+    "protocol_key_of_another_kind": (
+        "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = 1.6\n"
+        '[flow]\npreset = "simple_shear"\ngamma_dot = 1.0\n'
+        '[protocol]\nkind = "startup"\nomega = 2.0\n[run]\nsteps = 10\n',
+        "protocol.omega",
+    ),
     "field_wrong_shape": (
         "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = 1.6\n"
         '[flow]\nfield_file = "field.npy"\n[run]\nsteps = 10\n',

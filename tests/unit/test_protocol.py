@@ -79,6 +79,7 @@ class _Sim:
         pos = rng.uniform(0, 4, size=(n, 2))
         self.state = State(Box((4.0, 4.0)), pos, np.zeros((n, 2)), mass=1.0)
         self.L = np.array([4.0, 4.0, 1.0])
+        self.dt = 0.01
 
 
 def test_homogeneous_drive_adds_the_change_of_the_target():
@@ -90,8 +91,9 @@ def test_homogeneous_drive_adds_the_change_of_the_target():
     for t in (0.1, 0.25, 0.4):
         st.time = t
         drive(sim)
-    # the velocities carry (a(t) - a(0)) v_0(x): the target less its initial value
-    expected = (amp(0.4) - amp(0.0)) * base(st.pos)
+    # the velocities carry (a(t + dt) - a(0)) v_0(x): the next step's target
+    # less the initial one
+    expected = (amp(0.4 + sim.dt) - amp(0.0)) * base(st.pos)
     np.testing.assert_allclose(st.vel, expected, atol=1e-12)
     # a non-linear field on the rows of a box only: the same rule
     st.vel[:] = 0.0
@@ -105,7 +107,9 @@ def test_homogeneous_drive_adds_the_change_of_the_target():
     wavy(sim)
     low = st.pos[:, 1] < 2.0
     np.testing.assert_allclose(
-        st.vel[low, 0], (amp(0.4) - amp(0.25)) * np.sin(st.pos[low, 1]), atol=1e-12
+        st.vel[low, 0],
+        (amp(0.4 + sim.dt) - amp(0.25)) * np.sin(st.pos[low, 1]),
+        atol=1e-12,
     )
     assert np.all(st.vel[~low] == 0.0)
 
@@ -344,3 +348,27 @@ def test_steps_override_drops_the_cycles():
     cfg = validate_experiment(data)
     assert cfg.run.steps == 40 and cfg.protocol.cycles is None
     assert cfg.measurement.equilibration == 20
+
+
+def test_protocol_runs_are_bitwise_identical_on_one_and_two_threads():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 Numba threads")
+    proto, extra = RUNS["oscillatory_le_homogeneous"]
+    states = []
+    for threads in (1, 2):
+        d = {**BASE, "fluid": FLUID, **extra, "protocol": proto}
+        d["run"] = {"steps": 120, "threads": threads}
+        d["measurement"] = {
+            "equilibration": 20,
+            "sample_every": 5,
+            "green_kubo": True,
+            "green_kubo_blocks": 2,
+        }
+        exp = Experiment(validate_experiment(d))
+        exp.run_to()
+        states.append(exp.state_dict())
+    assert states[0].keys() == states[1].keys()
+    for k in states[0]:
+        np.testing.assert_array_equal(states[0][k], states[1][k], err_msg=k)

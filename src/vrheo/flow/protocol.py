@@ -30,10 +30,10 @@ shell imposition, the stress sampler's streaming velocity, the homogeneous
 drive): :class:`ClockedField` reads the simulation's clock.
 
 Boundary driving reaches the core by momentum diffusion. :class:`HomogeneousDrive`
-is the remedy for fast protocols: at every step it adds the change of the
+is the remedy for fast protocols: after step ``n`` it adds the change of the
 target, ``[a(t_{n+1}) - a(t_n)] v_0(x_i)``, to every particle of the driven
-region (a body force ``rho d v_bar/dt``), so the whole region follows
-``v_bar(x, t)`` without waiting for diffusion.
+region (a body force ``rho d v_bar/dt``), so that step ``n + 1`` runs with
+``v_bar(x, t_{n+1})`` without waiting for diffusion.
 """
 
 from __future__ import annotations
@@ -246,8 +246,9 @@ def add_linear_drive(pos, vel, frozen, lo, hi, G, xc, vc, da, dim):
 
 
 class HomogeneousDrive:
-    """Post-step updater: ``v_i += [a(t_{n+1}) - a(t_n)] v_0(x_i)`` for the
-    mobile particles of the driven box ``[lo, hi)`` (None: all particles).
+    """Post-step updater: after step ``n``, ``v_i += [a(t_{n+1}) - a(t_n)]
+    v_0(x_i)`` for the mobile particles of the driven box ``[lo, hi)`` (None:
+    all particles), so that step ``n + 1`` runs with its own target.
 
     A linear ``v_0`` (a ``LinearFlow``: the presets, the Lees-Edwards profile)
     is added by one compiled pass; any other field is evaluated on the driven
@@ -271,7 +272,10 @@ class HomogeneousDrive:
 
     def __call__(self, sim: SimulationView) -> None:
         st = sim.state
-        a = self.amplitude(st.time)
+        # the velocities set now drive the next step, whose forces (and
+        # stress) belong to t + dt: give them that step's target (a lag of
+        # one step would be a phase error omega dt in an oscillation)
+        a = self.amplitude(st.time + sim.dt)
         da = a - self.last
         self.last = a
         if da == 0.0:
