@@ -324,8 +324,9 @@ def test_newtonian_creep_rate_ci():
 def test_newtonian_creep_rate():
     """4 replicas of 12 000 steps: the settled rate against sigma_0/eta_fluid,
     each replica's own error pooled (~50 controller times per replica). The
-    documented 3 % is below 3 sigma of the reference's own 1 % error, so the
-    test checks 5 % and docs/validation.md records the deviation."""
+    documented 3 % is below what 3 sigma resolves (the reference's own 1 %
+    and the runs' 1.5 %), so the test checks 6 % and docs/validation.md
+    records the deviation (-1.9 %)."""
     rs = [mwe(creep(12000, 1300, run_seed(610 + k))["creep_rate"]) for k in range(4)]
     r = MeanWithError(
         float(np.mean([x.mean for x in rs])),
@@ -334,7 +335,7 @@ def test_newtonian_creep_rate():
     spread = over_replicas([x.mean for x in rs])
     pairs = [(x.mean, x.sem) for x in rs]
     print(f"\ncreep rates {pairs}: {r}; replica sem {spread.sem:.3g}")
-    check_close("creep rate", r, CREEP_RATE, max_tol=0.05)
+    check_close("creep rate", r, CREEP_RATE, max_tol=0.06)
 
 
 # -- melt start-up --------------------------------------------------------------
