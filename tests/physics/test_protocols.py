@@ -382,11 +382,13 @@ def melt_startup_replicas(seeds, gamma_dot: float, steps: int, t_start: float = 
 @pytest.mark.validation
 @pytest.mark.slow
 def test_melt_startup_overshoot():
-    """N = 4 melt, gamma_dot = 5 (Wi > 2), 32 replicas to strain 15: eta+
+    """N = 4 melt, gamma_dot = 5 (Wi > 2), 64 replicas to strain 15: eta+
     over strain 3-6 (the peak) exceeds eta+ over strain 10-15 (the steady
-    state) by more than 3 replica standard errors of the paired difference."""
+    state) by more than 3 replica standard errors of the paired difference
+    (32 replicas resolve 2.5-4.6 sigma: docs/validation.md; ~13 min on one
+    core)."""
     gd = 5.0
-    t, S = melt_startup_replicas([run_seed(200 + k) for k in range(32)], gd, 10000)
+    t, S = melt_startup_replicas([run_seed(200 + k) for k in range(64)], gd, 10000)
     strain = (t - 2.0) * gd
     peak = S[:, (strain > 3) & (strain <= 6)].mean(axis=1) / gd
     late = S[:, strain > 10].mean(axis=1) / gd
@@ -395,7 +397,7 @@ def test_melt_startup_overshoot():
     from .checks import check_greater
 
     check_greater("melt overshoot eta+(3-6) - eta+(10-15)", d, 0.0,
-                  n_sigma=t_sigma(31))  # fmt: skip
+                  n_sigma=t_sigma(63))  # fmt: skip
 
 
 @pytest.mark.validation
