@@ -20,7 +20,7 @@ import numpy as np
 from ..io.derived import protocol_numbers
 from ..measure import rheology as rh
 from ..measure import viscoelastic as ve
-from ..measure.statistics import MeanWithError, mean_with_error
+from ..measure.statistics import MeanWithError, mean_with_error, ratio_of
 
 if TYPE_CHECKING:
     from .core import Experiment
@@ -48,10 +48,6 @@ def _signal(exp: Experiment, series: dict[str, np.ndarray]) -> np.ndarray:
     return rh.flow_signal(S, preset)
 
 
-def _put(t: ResultTable, name: str, m: MeanWithError, unit: str, doc: str) -> None:
-    t.put(name, m, unit, doc)
-
-
 def startup_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curves:
     """``eta+(gamma)`` (``eta_E+`` in extension), its overshoot over the
     plateau of the production samples."""
@@ -65,10 +61,10 @@ def startup_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curve
     plateau = mean_with_error(_signal(exp, prod) / r0, equilibrate=False)
     ov = ve.overshoot(curve, plateau)
     name = "eta_plus" if exp.cfg.flow.preset == "simple_shear" else "eta_E_plus"
-    _put(t, f"{name}_plateau", plateau, u["viscosity"], "start-up plateau of "
+    t.put(f"{name}_plateau", plateau, u["viscosity"], "start-up plateau of "
          "the transient viscosity (production samples)")  # fmt: skip
     ratio = MeanWithError(ov["ratio"], ov["ratio_error"], n=int(curve.count.sum()))
-    _put(t, "overshoot_ratio", ratio, "1", f"largest bin of {name} / plateau")
+    t.put("overshoot_ratio", ratio, "1", f"largest bin of {name} / plateau")
     t["overshoot_strain"] = _plain(ov["x"], "1", "strain of the largest bin")
     t["overshoot_excess_sigma"] = _plain(
         ov["excess_sigma"],
@@ -109,7 +105,7 @@ def step_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curves:
     on = s["time"] > t0
     T = float(s["time"][-1]) - t0
     m = mean_with_error(y[on], equilibrate=False).scaled(T)
-    _put(t, "eta_0_step", m, u["viscosity"], "int_0^T sigma dt / gamma_0 (the "
+    t.put("eta_0_step", m, u["viscosity"], "int_0^T sigma dt / gamma_0 (the "
          "integral of G(t): eta_0 once G has decayed)")  # fmt: skip
     return {"relaxation_modulus": curve.as_dict("time_since_pulse", "G")}
 
@@ -126,17 +122,17 @@ def oscillatory_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> C
     y = _signal(exp, s)
     fit = ve.oscillatory_fit(s["time"], y, p.omega, gamma0, p.skip_cycles)
     eta = cfg.fluid.eta
-    _put(t, "G_prime", fit.G_storage, u["stress"], "storage modulus a_1/gamma_0")
-    _put(t, "G_double_prime", fit.G_loss, u["stress"], "loss modulus b_1/gamma_0")
-    _put(t, "eta_prime", fit.G_loss.scaled(1.0 / p.omega), u["viscosity"],
+    t.put("G_prime", fit.G_storage, u["stress"], "storage modulus a_1/gamma_0")
+    t.put("G_double_prime", fit.G_loss, u["stress"], "loss modulus b_1/gamma_0")
+    t.put("eta_prime", fit.G_loss.scaled(1.0 / p.omega), u["viscosity"],
          "dynamic viscosity G''/omega")  # fmt: skip
     norm = fit.G_loss.scaled(1.0 / (eta * p.omega))
-    _put(t, "G_double_prime_over_eta_omega", norm, "1",
+    t.put("G_double_prime_over_eta_omega", norm, "1",
          "G''/(input eta omega): Newtonian 1 (x the fluid's eta/eta_in)")  # fmt: skip
-    _put(t, "G_prime_over_G_double_prime", _ratio(fit.G_storage, fit.G_loss), "1",
+    t.put("G_prime_over_G_double_prime", ratio_of(fit.G_storage, fit.G_loss), "1",
          "tan(delta)^-1 = G'/G'' (Newtonian 0)")  # fmt: skip
     for n, m in fit.harmonic_ratio.items():
-        _put(t, f"I{n}_over_I1", m, "1", f"harmonic {n} over the first")
+        t.put(f"I{n}_over_I1", m, "1", f"harmonic {n} over the first")
     period = 2.0 * math.pi / p.omega
     last = s["time"] >= s["time"][-1] - period
     lissajous = {
@@ -166,12 +162,11 @@ def creep_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Curves:
     p = exp.cfg.protocol
     assert p.stress is not None
     rate = mean_with_error(prod["rate"], equilibrate=False)
-    _put(t, "creep_rate", rate, "1/time", "mean imposed rate under the set stress")
+    t.put("creep_rate", rate, "1/time", "mean imposed rate under the set stress")
     stress = mean_with_error(prod["sigma_xy"], equilibrate=False)
-    _put(t, "creep_stress", stress, u["stress"], "mean measured sigma_xy")
-    visc = MeanWithError(p.stress / rate.mean, abs(p.stress) * rate.sem / rate.mean**2,
-                         n=rate.n, n_eff=rate.n_eff)  # fmt: skip
-    _put(t, "creep_viscosity", visc, u["viscosity"], "sigma_0 / creep_rate")
+    t.put("creep_stress", stress, u["stress"], "mean measured sigma_xy")
+    visc = ratio_of(MeanWithError(p.stress, 0.0), rate)  # sigma_0 is exact
+    t.put("creep_viscosity", visc, u["viscosity"], "sigma_0 / creep_rate")
     n = p.curve_points
     J = ve.binned_curve(s["time"], s["strain"] / p.stress, n)
     g = ve.binned_curve(s["time"], s["rate"], n)
@@ -195,36 +190,32 @@ def green_kubo_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Cu
     e = eta_run[:, -1]
     m = MeanWithError(float(e.mean()), float(e.std(ddof=1) / math.sqrt(nb)),
                       n=nb, n_eff=float(nb))  # fmt: skip
-    _put(t, "eta_0_green_kubo", m, u["viscosity"], "int_0^t_max G(t) dt over "
+    t.put("eta_0_green_kubo", m, u["viscosity"], "int_0^t_max G(t) dt over "
          f"{nb} blocks (lag-0 spike: the dissipative/random part)")  # fmt: skip
-    _put(t, "eta_0_green_kubo_over_eta", m.scaled(1.0 / exp.cfg.fluid.eta), "1",
+    t.put("eta_0_green_kubo_over_eta", m.scaled(1.0 / exp.cfg.fluid.eta), "1",
          "Green-Kubo eta_0 / input eta")  # fmt: skip
     t_max = float(tl[-1])
     omega = np.geomspace(2 * math.pi / t_max, 0.2 / exp.sim.dt, 24)
     Gp, Gpp = complex_modulus(tl, Gb, omega, t_max)
-    sq = math.sqrt(nb)
     return {
         "green_kubo_G": {
             "time": tl.tolist(),
-            "G": Gb.mean(axis=0).tolist(),
-            "G_error": (Gb.std(axis=0, ddof=1) / sq).tolist(),
-            "eta_running": eta_run.mean(axis=0).tolist(),
-            "eta_running_error": (eta_run.std(axis=0, ddof=1) / sq).tolist(),
+            **_over_blocks("G", Gb),
+            **_over_blocks("eta_running", eta_run),
         },
         "green_kubo_moduli": {
             "omega": omega.tolist(),
-            "G_prime": Gp.mean(axis=0).tolist(),
-            "G_prime_error": (Gp.std(axis=0, ddof=1) / sq).tolist(),
-            "G_double_prime": Gpp.mean(axis=0).tolist(),
-            "G_double_prime_error": (Gpp.std(axis=0, ddof=1) / sq).tolist(),
+            **_over_blocks("G_prime", Gp),
+            **_over_blocks("G_double_prime", Gpp),
         },
     }
 
 
-def _ratio(x: MeanWithError, y: MeanWithError) -> MeanWithError:
-    r = x.mean / y.mean if y.mean else math.nan
-    e = abs(r) * math.hypot(x.sem / x.mean if x.mean else 0.0, y.sem / y.mean)
-    return MeanWithError(r, e if x.mean else abs(x.sem / y.mean), n=x.n, n_eff=x.n_eff)
+def _over_blocks(name: str, blocks: np.ndarray) -> dict[str, list[float]]:
+    """``name`` and ``name_error``: the mean over the blocks (axis 0) and its
+    standard error."""
+    sem = blocks.std(axis=0, ddof=1) / math.sqrt(blocks.shape[0])
+    return {name: blocks.mean(axis=0).tolist(), f"{name}_error": sem.tolist()}
 
 
 def _plain(value: float, unit: str, doc: str) -> dict[str, Any]:
