@@ -9,6 +9,7 @@ Configuration objects stop here: the engine only sees numbers and arrays.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -132,13 +133,18 @@ def target_field(cfg: ExperimentConfig, domain: FlowDomain) -> VelocityField:
 
 
 def boundary_flow(
-    cfg: ExperimentConfig, fluid: SDPDFluid, amplitude: Amplitude | None = None
+    cfg: ExperimentConfig,
+    fluid: SDPDFluid,
+    amplitude: Amplitude | None = None,
+    target: Callable[[VelocityField], VelocityField] | None = None,
 ) -> tuple[FlowDomain, VelocityField, State, VelocityImposition]:
     """``(domain, field, state, imposition)`` of the arbitrary-flow boundary
     condition: the core / shell / buffer box filled with the field's initial
     velocities, and the imposition every ``N_u`` steps in the shell. With a
     protocol's ``amplitude`` the field is ``a(t) v_bar`` (a ``ClockedField``,
-    initially ``a(0) v_bar``; bind its clock to the simulation)."""
+    initially ``a(0) v_bar``; bind its clock to the simulation). ``target``
+    replaces the flow table's field by ``target(field)`` (a coupled micro
+    cell's ``GradientSchedule``)."""
     from ..flow.imposition import VelocityImposition
 
     g, flow = cfg.geometry, cfg.flow
@@ -150,6 +156,8 @@ def boundary_flow(
         from ..flow.protocol import ClockedField
 
         field = ClockedField(field, amplitude)
+    if target is not None:
+        field = target(field)
     state = domain.build(
         fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner"
     )

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..flow.protocol import ClockedField
+from ..flow.schedule import GradientSchedule
 from ..io.derived import Derived, derive, protocol_amplitude
 from ..io.schema import ExperimentConfig
 from ..simulation.simulation import Simulation
@@ -43,6 +44,7 @@ from .recorder import Recorder, TrajectoryOp
 from .results import MAIN_QUANTITY, experiment_results
 
 if TYPE_CHECKING:
+    from ..flow.fields import VelocityField
     from ..io.outputs import TrajectoryWriter
 
 
@@ -85,15 +87,23 @@ class Experiment:
         cfg: the validated config.
         run_dir: folder for the trajectory (None: no trajectory is written;
             :meth:`open_trajectory` adds one later).
+        target: boundary flows only: the imposed field becomes
+            ``target(field)`` of the flow table's field (a coupled micro
+            cell's ``vrheo.flow.schedule.GradientSchedule``); a field with a
+            ``bind`` method is given the simulation clock.
 
     Raises:
         ConfigError: the engine refused a value (e.g. a dt above the limit).
     """
 
     def __init__(
-        self, cfg: ExperimentConfig, run_dir: str | Path | None = None
+        self,
+        cfg: ExperimentConfig,
+        run_dir: str | Path | None = None,
+        target: Callable[[VelocityField], VelocityField] | None = None,
     ) -> None:
         self.cfg = cfg
+        self._target = target
         self.derived: Derived = derive(cfg)
         self.threads = build.set_threads(cfg.run.threads)
         self.fluid = build.build_fluid(cfg)
@@ -166,12 +176,12 @@ class Experiment:
                 self.streaming = self.sim.streaming_velocity
             else:
                 self.domain, self.field, state, imposition = build.boundary_flow(
-                    cfg, self.fluid, self.protocol.amplitude
+                    cfg, self.fluid, self.protocol.amplitude, self._target
                 )
                 self.streaming = self.field.evaluate
                 self.bonds = self._chains_on(state)
                 self.sim = Simulation(state, self.fluid, **sim_kw)
-                if isinstance(self.field, ClockedField):
+                if isinstance(self.field, ClockedField | GradientSchedule):
                     sim = self.sim
                     self.field.bind(lambda: sim.state.time)
         return imposition

@@ -109,8 +109,21 @@ def save_checkpoint(
     folder.mkdir(parents=True, exist_ok=True)
     path = checkpoint_path(run_dir, step)
     payload = dict(arrays)
-    payload["config_toml"] = np.frombuffer(config_text.encode("utf-8"), dtype=np.uint8)
     payload["checkpoint_step"] = np.array(int(step), dtype=np.int64)
+    save_arrays(path, payload, config_text)
+    for old in list_checkpoints(run_dir)[:-keep]:
+        with contextlib.suppress(OSError):
+            old.unlink()
+    return path
+
+
+def save_arrays(path: str | Path, arrays: dict[str, np.ndarray], text: str) -> None:
+    """Write ``arrays`` and ``text`` (stored as ``config_toml``) to the ``.npz``
+    ``path`` atomically: temp file, fsync, rename, fsync of the folder."""
+    path = Path(path)
+    folder = path.parent
+    payload = dict(arrays)
+    payload["config_toml"] = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -124,10 +137,6 @@ def save_checkpoint(
             os.unlink(tmp)
         raise
     fsync_dir(folder)
-    for old in list_checkpoints(run_dir)[:-keep]:
-        with contextlib.suppress(OSError):
-            old.unlink()
-    return path
 
 
 def list_checkpoints(run_dir: str | Path) -> list[Path]:
