@@ -270,3 +270,121 @@ def test_killed_pool_reopens_at_each_cells_last_call(tmp_path, dask_client):
         again.add("a", base)
     with pytest.raises(ConfigError, match="folder"):
         CellPool.open(tmp_path / "nothing", client=dask_client)
+
+
+# -- fitted models and their export ----------------------------------------------
+def test_giesekus_closed_forms_match_the_integrated_constitutive_equation():
+    from scipy.integrate import solve_ivp
+
+    from vrheo.coupling.models import Giesekus
+
+    m = Giesekus(2.0, 1.5, 0.3, 0.1)
+    eye = np.eye(3)
+
+    def steady_tau(L):
+        def rhs(_t, y):
+            c = y.reshape(3, 3)
+            x = c - eye
+            return (L @ c + c @ L.T - (x + m.alpha * x @ x) / m.lam).ravel()
+
+        sol = solve_ivp(rhs, (0, 200), eye.ravel(), method="LSODA", rtol=1e-10,
+                        atol=1e-12)  # fmt: skip
+        return m.eta_p / m.lam * (sol.y[:, -1].reshape(3, 3) - eye)
+
+    for rate in (0.1, 1.0, 5.0):
+        tau = steady_tau(np.array([[0, rate, 0], [0, 0, 0], [0, 0, 0]]))
+        assert tau[0, 1] / rate + m.eta_s == pytest.approx(m.viscosity(rate), rel=1e-7)
+    for e in (0.1, 1.0):
+        tau = steady_tau(np.diag([e, -e, 0.0]))
+        want = (tau[0, 0] - tau[1, 1]) / e + 4 * m.eta_s
+        assert want == pytest.approx(m.planar_viscosity(e), rel=1e-7)
+        tau = steady_tau(np.diag([e, -e / 2, -e / 2]))
+        want = (tau[0, 0] - 0.5 * (tau[1, 1] + tau[2, 2])) / e + 3 * m.eta_s
+        assert want == pytest.approx(m.uniaxial_viscosity(e), rel=1e-7)
+
+
+def noisy(values, rel, seed):
+    rng = np.random.default_rng(seed)
+    err = rel * np.abs(values)
+    return values + err * rng.standard_normal(values.shape), err
+
+
+def test_flow_curve_fits_recover_their_parameters_within_errors():
+    from vrheo.coupling.models import CarreauYasuda, Cross, fit_flow_curve
+
+    rate = np.logspace(-2, 2, 14)
+    for name, true in (
+        ("carreau_yasuda", CarreauYasuda(10.0, 0.0, 2.0, 2.0, 0.4)),
+        ("cross", Cross(10.0, 0.0, 2.0, 0.8)),
+    ):
+        eta, err = noisy(true.viscosity(rate), 0.02, 5)
+        fit = fit_flow_curve(rate, eta, err, model=name)
+        for k, p in fit.parameters().items():
+            assert abs(p["value"] - getattr(true, k)) < 4 * p["error"], (name, k)
+        assert fit.p_value > 1e-3 and fit.max_relative_residual < 0.1
+    with pytest.raises(ConfigError, match="model"):
+        fit_flow_curve(rate, eta, err, model="power")
+
+
+def test_maxwell_spectrum_fit_recovers_eta_0_and_the_moduli():
+    from vrheo.coupling.models import MaxwellSpectrum, fit_maxwell
+
+    true = MaxwellSpectrum(np.array([5.0, 2.0, 0.5]), np.array([0.01, 0.1, 1.0]))
+    w = np.logspace(-1, 3, 20)
+    gp, gpp = true.moduli(w)
+    gp_n, sp = noisy(gp, 0.02, 1)
+    gpp_n, spp = noisy(gpp, 0.02, 2)
+    fit = fit_maxwell(w, gp_n, sp, gpp_n, spp, per_decade=1.0)
+    assert fit.model.eta_0 == pytest.approx(true.eta_0, rel=0.05)
+    fgp, fgpp = fit.model.moduli(w)
+    assert np.allclose(fgp, gp, rtol=0.1) and np.allclose(fgpp, gpp, rtol=0.1)
+    assert fit.p_value > 1e-3
+    t = np.linspace(0.0, 3.0, 30)
+    G, sg = noisy(true.relaxation(t), 0.01, 3)
+    fit_t = fit_maxwell(times=t, relaxation=G, relaxation_error=sg,
+                        lam=true.lam)  # fmt: skip
+    assert np.allclose(fit_t.model.g, true.g, rtol=0.1)
+
+
+def test_giesekus_fit_to_shear_and_planar_extension_together():
+    from vrheo.coupling.models import Giesekus, fit_giesekus
+
+    true = Giesekus(5.0, 1.0, 0.25, 0.5)
+    rate = np.logspace(-1, 1, 10)
+    eps = np.logspace(-1.5, -0.5, 6)
+    eta, se = noisy(true.viscosity(rate), 0.02, 7)
+    etp, sp = noisy(true.planar_viscosity(eps), 0.02, 8)
+    fit = fit_giesekus((rate, eta, se), planar=(eps, etp, sp))
+    for k, p in fit.parameters().items():
+        assert abs(p["value"] - getattr(true, k)) < 4 * p["error"], k
+    assert fit.p_value > 1e-3
+
+
+def test_fits_export_to_json_and_openfoam(tmp_path):
+    import json as _json
+
+    from vrheo.coupling.export import openfoam_files, write_json, write_openfoam
+    from vrheo.coupling.models import Fit as _Fit
+    from vrheo.coupling.models import Giesekus, MaxwellSpectrum, fit_giesekus
+
+    true = Giesekus(5.0, 1.0, 0.25, 0.5)
+    rate = np.logspace(-1, 1, 8)
+    eta, se = noisy(true.viscosity(rate), 0.02, 7)
+    fit = fit_giesekus((rate, eta, se), eta_s=0.5)
+    rec = _json.loads(write_json(fit, tmp_path / "fit.json").read_text())
+    assert rec["model"] == "Giesekus" and set(rec["parameters"]) == {
+        "eta_p", "lam", "alpha"}  # fmt: skip
+    assert rec["parameters"]["lam"]["unit"] == "time" and rec["quality"]["dof"] == 5
+    files = write_openfoam(fit, tmp_path / "case", rho=2.0)
+    text = (tmp_path / "case/constant/momentumTransport").read_text()
+    assert "model           Giesekus;" in text and "alphaG" in text
+    nu_m = float(text.split("nuM")[1].split(";")[0])
+    assert nu_m == pytest.approx(fit.model.eta_p / 2.0, rel=1e-8)
+    assert "nu              0.25;" in files[1].read_text()
+    spec = MaxwellSpectrum(np.array([1.0, 0.0, 2.0]), np.array([0.1, 1.0, 10.0]))
+    z = np.zeros(3)
+    mx = _Fit(spec, ("g_0", "g_1", "g_2"), spec.g, z, np.zeros((3, 3)), 0.0, 1, 0.0)
+    body = openfoam_files(mx, rho=1.0)["constant/momentumTransport"]
+    assert body.count("lambda") == 2  # modes with g = 0 are left out
+    with pytest.raises(ConfigError, match="rho"):
+        openfoam_files(mx, rho=0.0)

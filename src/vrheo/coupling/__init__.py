@@ -10,7 +10,12 @@
 * :mod:`~vrheo.coupling.table`: :class:`NewtonianTable`, the stress of cells
   that behave Newtonian without running them;
 * :mod:`~vrheo.coupling.channel`: the reference macro solver, start-up of
-  planar channel flow driven by a body force, with the analytic solution.
+  planar channel flow driven by a body force, with the analytic solution;
+* :mod:`~vrheo.coupling.study`: the channel through micro cells end to end;
+* :mod:`~vrheo.coupling.models` and :mod:`~vrheo.coupling.export`: the
+  sequential route, constitutive models fitted to measured data (Carreau-
+  Yasuda, Cross, a Maxwell spectrum, Giesekus) written as JSON and as
+  OpenFOAM dictionaries.
 """
 
 from .cell import CellResponse, MicroCell, cell_config
@@ -25,22 +30,44 @@ from .channel import (
     poiseuille_startup,
     shear_gradient,
 )
+from .export import openfoam_files, write_json, write_openfoam
+from .models import (
+    CarreauYasuda,
+    Cross,
+    Fit,
+    Giesekus,
+    MaxwellSpectrum,
+    fit_flow_curve,
+    fit_giesekus,
+    fit_maxwell,
+)
 from .pool import CellPool
 from .table import NewtonianTable
 
 __all__ = [
+    "CarreauYasuda",
     "CellPool",
     "CellResponse",
     "ChannelFlow",
+    "Cross",
     "FaceStress",
+    "Fit",
+    "Giesekus",
     "HMMStress",
+    "MaxwellSpectrum",
     "MicroCell",
     "ModelStress",
     "NewtonianStress",
     "NewtonianTable",
     "cell_config",
     "cells_for_channel",
+    "fit_flow_curve",
+    "fit_giesekus",
+    "fit_maxwell",
+    "openfoam_files",
     "poiseuille_profile",
     "poiseuille_startup",
     "shear_gradient",
+    "write_json",
+    "write_openfoam",
 ]
