@@ -388,3 +388,22 @@ def test_fits_export_to_json_and_openfoam(tmp_path):
     assert body.count("lambda") == 2  # modes with g = 0 are left out
     with pytest.raises(ConfigError, match="rho"):
         openfoam_files(mx, rho=0.0)
+
+
+def test_a_melt_cell_keeps_its_chains_across_calls_and_checkpoints(tmp_path):
+    cell = MicroCell.from_parts(
+        fluid={"rho0": 1.0, "c": 80.0, "eta": 3.0, "kT": 1.0,
+               "chains": {"N": 4, "phi_p": 1.0}},
+        geometry={"dim": 2, "l": [1.6], "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        flow={"preset": "simple_shear", "gamma_dot": 2.0, "N_u": 10},
+        run={"seed": 5, "threads": 1, "dt": 5e-4},
+        measurement={"sample_every": 5, "bins": 1},
+    )  # fmt: skip
+    bonds = cell.exp.bonds.bonds.copy()
+    cell.advance(2 * SHEAR, 0.02)
+    cell.save(tmp_path / "melt.npz")
+    r1 = cell.advance(-2 * SHEAR, 0.02, ramp=True)
+    again = MicroCell.load(tmp_path / "melt.npz")
+    r2 = again.advance(-2 * SHEAR, 0.02, ramp=True)
+    assert np.array_equal(again.exp.bonds.bonds, bonds)
+    assert same_state(cell, again) and r1.stress[0, 1] == r2.stress[0, 1]

@@ -58,3 +58,18 @@ def test_sweep_example_checks(tmp_path, path):
     r = vrheo("check", str(path), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "ok: the sweep file is valid" in r.stdout
+
+
+def test_hmm_channel_example_quick(tmp_path):
+    """The Python-API coupling example, its one-minute version."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "hmm_channel", EXAMPLES / "hmm_channel.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
+    rec = json.loads((tmp_path / "hmm_channel.json").read_text())
+    assert rec["micro_calls"] == 4 * 6 and (tmp_path / "hmm_channel.png").exists()
+    assert 0 < rec["analysis"]["centre_ratio"] < 2
