@@ -178,3 +178,81 @@ def analyse_channel(run: dict[str, Any], eta: float) -> dict[str, Any]:
         if dev.size
         else math.nan,
     }
+
+
+def run_channel_direct(
+    sections: dict[str, Any],
+    H: float,
+    g: float,
+    t_end: float,
+    width: float = 4.8,
+    bins_per_half: int = 20,
+    sample_every: int = 20,
+    record_every: float = 0.2,
+) -> dict[str, Any]:
+    """The same start-up as a direct particle simulation: a reverse
+    Poiseuille box (periodic, ``+g`` on ``0 <= y < H``, ``-g`` on ``H <= y <
+    2H``) of width ``width`` along x.
+
+    By the flow's symmetry (``y -> -y`` with ``u -> -u``) the velocity
+    vanishes on the planes ``y = 0`` and ``y = H`` at all times, so each half
+    is the walled channel of width ``H`` without walls (and without wall
+    slip). ``sections`` are the experiment's tables (fluid with its chains,
+    geometry ``dx``, run seed and dt); the box is ``width x 2H``.
+
+    Returns the macro-time history of the half-channel profile
+    ``u(y) = [u(y) - u(y + H)] / 2`` (slab means averaged over
+    ``record_every``), the slab centres and the cost.
+    """
+    from ..experiment import Experiment
+    from ..flow.poiseuille import ReversePoiseuilleForce
+    from ..measure.profiles import SlabProfile
+
+    geo = {**sections.get("geometry", {}), "l": [width, 2 * H]}
+    geo.pop("l_bc", None)
+    geo.pop("l_0", None)
+    run = {**sections.get("run", {}), "steps": 1}
+    meas = {"sample_every": 10**9, "equilibration": 0, "bins": 1}
+    exp = Experiment.from_parts(
+        fluid=sections["fluid"], geometry=geo, flow={"preset": "none"},
+        run=run, measurement=meas,
+    )  # fmt: skip
+    sim = exp.sim
+    sim.add(ReversePoiseuilleForce(g))
+    prof = SlabProfile(None, 1, 2 * bins_per_half, sample_every, stress=False)
+    sim.add(prof)
+    per_record = max(1, round(record_every / (sample_every * sim.dt)))
+    block = per_record * sample_every  # steps per record
+    n_steps = block * max(1, round(t_end / (block * sim.dt)))
+    t0 = time.perf_counter()
+    sim.run(n_steps)
+    wall = time.perf_counter() - t0
+    vs = prof.velocity_series[:, :, 0]  # (samples, bins)
+    k = bins_per_half
+    half = 0.5 * (vs[:, :k] - vs[:, k:])
+    n_rec = half.shape[0] // per_record
+    rec = half[: n_rec * per_record].reshape(n_rec, per_record, k).mean(axis=1)
+    dt_rec = per_record * sample_every * sim.dt
+    centres = (np.arange(k) + 0.5) * H / k
+    return {
+        "time": (np.arange(n_rec) + 0.5) * dt_rec,
+        "u": rec,
+        "centres": centres,
+        "particles": int(sim.state.n),
+        "steps": int(n_steps),
+        "dt": float(sim.dt),
+        "cpu_seconds": wall,
+    }
+
+
+def bin_average_parabola(centres: np.ndarray, H: float) -> np.ndarray:
+    """The slab means of ``4 xi (1 - xi)`` (1 at the centre line) on slabs
+    of equal width centred at ``centres``: the factor that turns a slab
+    mean of a parabolic profile into its value at the slab centre."""
+    w = H / centres.size
+    a, b = (centres - w / 2) / H, (centres + w / 2) / H
+
+    def prim(x):
+        return 4 * (x**2 / 2 - x**3 / 3)
+
+    return (prim(b) - prim(a)) / (b - a)

@@ -1,0 +1,201 @@
+"""A FENE tetramer melt in the channel start-up: HMM against a direct particle
+simulation (docs/coupling.md, "The melt").
+
+Every particle of the paper's SDPD fluid is a bead of a FENE tetramer (N = 4,
+k = 25 kT / lambda_max^2, lambda_max = 1.5 h; eta_0 about 6.1, docs/validation.md
+"Melts under simple shear"), dt = 5e-4. The channel: H = 10, g = 3.66 (wall
+shear rate about 3), from rest.
+
+* HMM: 8 faces, one melt cell each (the Quickstart cell with chains, 3136
+  particles), macro dt = 0.1 = the micro duration of every call, so that the
+  chains live through the material points' history;
+* direct: a reverse Poiseuille box 4.8 x 2H of the same melt (2400
+  particles), whose halves are the channel (the velocity vanishes on y = 0
+  and y = H by symmetry), replicas with different seeds.
+
+    python examples/hmm_melt_channel.py --part hmm --out OUT      # ~45 min, one core
+    python examples/hmm_melt_channel.py --part direct --out OUT   # ~4 min per replica
+    python examples/hmm_melt_channel.py --part compare --out OUT  # the table and figure
+    python examples/hmm_melt_channel.py --quick --out OUT         # all, ~1 minute
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vrheo.coupling import MicroCell
+from vrheo.coupling.study import (
+    ChannelSpec,
+    bin_average_parabola,
+    run_channel_direct,
+    run_channel_hmm,
+)
+
+FLUID = {
+    "rho0": 1.0,
+    "c": 80.0,
+    "eta": 3.0,
+    "kT": 1.0,
+    "chains": {"N": 4, "phi_p": 1.0},
+}
+DT = 5e-4
+H, G = 10.0, 3.66
+
+
+def make_cell(seed: int = 1) -> MicroCell:
+    """The melt cell: Quickstart geometry with tetramers, reference rate 4."""
+    return MicroCell.from_parts(
+        fluid=FLUID,
+        geometry={"dim": 2, "l": [4.8], "l_bc": 1.6, "l_0": 1.6, "dx": 0.2},
+        flow={"preset": "simple_shear", "gamma_dot": 4.0, "N_u": 10},
+        run={"seed": seed, "threads": 1, "dt": DT},
+        measurement={"sample_every": 5, "bins": 1},
+    )
+
+
+def spec_for(quick: bool) -> ChannelSpec:
+    if quick:
+        return ChannelSpec(H=H, g=G, n_faces=4, dt=0.25, t_end=1.0, t_steady=0.5,
+                           duration=0.25, discard=0.0, relax=0.05, seed=11)  # fmt: skip
+    return ChannelSpec(H=H, g=G, n_faces=8, dt=0.1, t_end=20.0, t_steady=10.0,
+                       duration=0.1, discard=0.0, relax=1.0, seed=11)  # fmt: skip
+
+
+def part_hmm(out: Path, quick: bool) -> None:
+    run = run_channel_hmm(make_cell(), spec_for(quick))
+    rec = {k: v for k, v in run.items() if k != "history"}
+    rec["history"] = {k: np.asarray(v).tolist() for k, v in run["history"].items()}
+    for k in ("nodes", "faces"):
+        rec[k] = np.asarray(run[k]).tolist()
+    (out / "hmm.json").write_text(json.dumps(rec, default=float))
+
+
+def part_direct(out: Path, quick: bool, replicas: int) -> None:
+    spec = spec_for(quick)
+    runs = []
+    for r in range(replicas):
+        sections = {"fluid": FLUID, "geometry": {"dim": 2, "dx": 0.2},
+                    "run": {"seed": 100 + r, "threads": 1, "dt": DT}}  # fmt: skip
+        d = run_channel_direct(sections, H, G, spec.t_end, record_every=spec.dt)
+        runs.append({k: np.asarray(v).tolist() for k, v in d.items()})
+    (out / "direct.json").write_text(json.dumps(runs, default=float))
+
+
+def centre_line(u: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Centre-line velocity from the two central slabs (parabola-corrected)."""
+    k = centres.size // 2
+    f = bin_average_parabola(centres, H)
+    return 0.5 * (u[..., k - 1] / f[k - 1] + u[..., k] / f[k])
+
+
+def compare(out: Path) -> dict:
+    """HMM and direct centre-line velocities against time, and the steady means."""
+    from vrheo.measure.statistics import mean_with_error
+
+    hmm = json.loads((out / "hmm.json").read_text())
+    direct = json.loads((out / "direct.json").read_text())
+    spec = hmm["spec"]
+    t_h = np.asarray(hmm["history"]["time"])
+    u_h = np.asarray(hmm["history"]["u"])[:, len(hmm["nodes"]) // 2]
+    t_d = np.asarray(direct[0]["time"])
+    cen = np.asarray(direct[0]["centres"])
+    u_d = np.array([centre_line(np.asarray(d["u"]), cen) for d in direct])
+    d_mean = u_d.mean(axis=0)
+    d_err = (
+        u_d.std(axis=0, ddof=1) / np.sqrt(len(direct))
+        if len(direct) > 1
+        else 0 * d_mean
+    )
+    h_at = np.interp(t_d, t_h, u_h)
+    steady_h = t_h >= spec["t_steady"]
+    steady_d = t_d >= spec["t_steady"]
+    mh = mean_with_error(u_h[steady_h], equilibrate=False)
+    per_rep = u_d[:, steady_d].mean(axis=1)
+    md = (
+        (per_rep.mean(), per_rep.std(ddof=1) / np.sqrt(per_rep.size))
+        if per_rep.size > 1
+        else (per_rep.mean(), float("nan"))
+    )
+    res = {
+        "hmm_centre_steady": [mh.mean, mh.sem],
+        "direct_centre_steady": [float(md[0]), float(md[1])],
+        "ratio": mh.mean / md[0],
+        "ratio_error": float(np.hypot(mh.sem / md[0], mh.mean * md[1] / md[0] ** 2)),
+        "startup_max_deviation": float(
+            np.max(np.abs(h_at - d_mean)[~steady_d]) / md[0]
+        ),
+        "startup_rms_deviation": float(
+            np.sqrt(np.mean(((h_at - d_mean)[~steady_d]) ** 2)) / md[0]
+        ),
+        "hmm_cell_seconds": hmm["cell_seconds"],
+        "hmm_micro_calls": hmm["micro_calls"],
+        "direct_cpu_seconds": [d["cpu_seconds"] for d in direct],
+        "direct_particles": direct[0]["particles"],
+        "cell_particles": hmm["cell_particles"],
+        "time": t_d.tolist(),
+        "direct_centre": d_mean.tolist(),
+        "direct_centre_error": d_err.tolist(),
+        "hmm_centre": h_at.tolist(),
+    }
+    (out / "compare.json").write_text(json.dumps(res, indent=1, default=float))
+    plot(res, out / "hmm_melt_channel.png")
+    return res
+
+
+def plot(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    t = np.asarray(res["time"])
+    ax.errorbar(t, res["direct_centre"], res["direct_centre_error"], fmt=".",
+                label="direct (reverse Poiseuille box)")  # fmt: skip
+    ax.plot(t, res["hmm_centre"], "-", label="HMM (8 melt cells)")
+    ax.set_xlabel("t")
+    ax.set_ylabel("centre-line velocity")
+    ax.set_title("FENE N = 4 melt, channel start-up")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--part", choices=("hmm", "direct", "compare"), default=None)
+    ap.add_argument("--quick", action="store_true", help="all parts, ~1 minute")
+    ap.add_argument("--replicas", type=int, default=4)
+    ap.add_argument("--out", default="hmm_melt_out")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = ["hmm", "direct", "compare"] if args.part is None else [args.part]
+    for p in parts:
+        if p == "hmm":
+            part_hmm(out, args.quick)
+        elif p == "direct":
+            part_direct(out, args.quick, 2 if args.quick else args.replicas)
+        else:
+            r = compare(out)
+            print(
+                f"steady centre line: HMM {r['hmm_centre_steady'][0]:.3f} +- "
+                f"{r['hmm_centre_steady'][1]:.3f}, direct "
+                f"{r['direct_centre_steady'][0]:.3f} +- "
+                f"{r['direct_centre_steady'][1]:.3f}"
+                f" (ratio {r['ratio']:.3f} +- {r['ratio_error']:.3f}); start-up max "
+                f"deviation {r['startup_max_deviation']:.3f} of u_c; cost: HMM "
+                f"{r['hmm_cell_seconds']:.0f} cell-s, direct "
+                f"{np.mean(r['direct_cpu_seconds']):.0f} s per replica"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
