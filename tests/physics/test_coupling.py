@@ -113,3 +113,36 @@ def test_hmm_channel_with_live_cells_matches_poiseuille_and_the_series():
     check_below("HMM (live) |u_c / Poiseuille - 1|", abs(ana["centre_ratio"] - 1), 0.03)
     check_below("HMM (live) start-up max |u_c - series| / u_c",
                 ana["startup_max_deviation"], 0.05)  # fmt: skip
+
+
+def _example(name: str):
+    """An example script as a module (the slow tests run its set-up)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.validation
+@pytest.mark.slow
+def test_hmm_melt_channel_agrees_with_the_direct_particle_simulation(tmp_path):
+    """examples/hmm_melt_channel.py: 8 time-consistent tetramer-melt cells
+    against 4 direct reverse-Poiseuille replicas (about 50 min on one core)."""
+    ex = _example("hmm_melt_channel")
+    ex.part_hmm(tmp_path, quick=False)
+    ex.part_direct(tmp_path, quick=False, replicas=4)
+    r = ex.compare(tmp_path)
+    print(
+        f"\nHMM {r['hmm_cell_seconds']:.0f} cell-s ({r['hmm_micro_calls']} calls), "
+        f"direct {sum(r['direct_cpu_seconds']):.0f} s (4 replicas)"
+    )
+    check_close(
+        "melt HMM / direct steady centre-line velocity",
+        MeanWithError(r["ratio"], r["ratio_error"]), 1.0, max_tol=0.06,
+    )  # fmt: skip
+    check_below("melt HMM start-up rms |u_c - direct| / u_c",
+                r["startup_rms_deviation"], 0.05)  # fmt: skip
