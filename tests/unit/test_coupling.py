@@ -419,13 +419,18 @@ def test_parabola_slab_factor_is_one_for_vanishing_slabs_and_exact_for_wide():
     assert bin_average_parabola(np.array([5.0]), 10.0)[0] == pytest.approx(2 / 3)
 
 
-def test_direct_reverse_poiseuille_run_is_antisymmetric_and_starts_moving():
+def test_direct_reverse_poiseuille_run_starts_moving_along_the_force():
     from vrheo.coupling.study import run_channel_direct
 
-    sections = {"fluid": {"rho0": 1.0, "c": 80.0, "eta": 3.0, "kT": 1.0},
-                "geometry": {"dim": 2, "dx": 0.2}, "run": {"seed": 2, "threads": 1}}  # fmt: skip
-    d = run_channel_direct(sections, H=2.0, g=50.0, t_end=0.05, width=2.0,
-                           bins_per_half=4, sample_every=5, record_every=0.01)  # fmt: skip
+    sections = {
+        "fluid": {"rho0": 1.0, "c": 80.0, "eta": 3.0, "kT": 1.0},
+        "geometry": {"dim": 2, "dx": 0.2},
+        "run": {"seed": 2, "threads": 1},
+    }
+    d = run_channel_direct(
+        sections, H=2.0, g=50.0, t_end=0.05, width=2.0,
+        bins_per_half=4, sample_every=5, record_every=0.01,
+    )  # fmt: skip
     assert d["u"].shape == (len(d["time"]), 4) and d["particles"] == 10 * 20
     assert d["u"][-1].mean() > d["u"][0].mean() > 0  # accelerating along +x
     assert np.allclose(d["centres"], [0.25, 0.75, 1.25, 1.75])
