@@ -261,13 +261,15 @@ def test_killed_pool_reopens_at_each_cells_last_call(tmp_path, dask_client):
     pool.advance_all([SHEAR], 0.05)
     pool.advance_all([SHEAR], 0.05)
     del pool  # killed: nothing closed, nothing saved beyond the calls
-    again = CellPool.open(folder, client=dask_client)
+    # reopened through the scheduler's address (a pool on a running cluster)
+    again = CellPool.open(folder, scheduler=dask_client.scheduler.address)
     assert again.calls == {"a": 2}
     again.advance_all([-SHEAR], 0.05)
     ref, _ = sequential(base, 30, [SHEAR, SHEAR, -SHEAR], 0.05)
     assert same_state(again.load("a"), ref)
     with pytest.raises(ConfigError, match="name"):
         again.add("a", base)
+    again.close()  # closes its own client, not the cluster
     with pytest.raises(ConfigError, match="folder"):
         CellPool.open(tmp_path / "nothing", client=dask_client)
 
