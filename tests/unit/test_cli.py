@@ -292,3 +292,44 @@ def test_report_renders_in_headless_chromium(tmp_path):
         html.replace("</body>", PROBE + '<img src="data:image/png;base64,AAAA"></body>')
     )
     assert _chromium_image_count(probe) == (n + 1, 1)
+
+
+# -- a folder in use is refused --------------------------------------------------
+def test_a_second_process_on_a_locked_folder_is_refused_with_exit_2(tmp_path):
+    from vrheo.io.lock import LOCK_NAME, FolderLock
+
+    f = write(tmp_path, SMALL.format(steps=60, ckpt=30, traj=0))
+    out = tmp_path / "run"
+    assert vrheo("run", str(f), "--out", str(out), cwd=tmp_path).returncode == 0
+
+    def files():  # every file but the lock (the holder writes its pid)
+        return sorted((p.name, p.stat().st_mtime_ns) for p in out.rglob("*")
+                      if p.name != LOCK_NAME)  # fmt: skip
+
+    before = files()
+    with FolderLock(out):  # another process works in the folder
+        for args in (("run", str(f), "--out", str(out), "--overwrite"),
+                     ("resume", str(out))):  # fmt: skip
+            r = vrheo(*args, cwd=tmp_path)
+            assert r.returncode == 2, r.stdout + r.stderr
+            assert "in use by another vrheo process" in r.stderr
+            assert len(r.stderr.strip().splitlines()) == 1
+        sweep = write(tmp_path, SMALL.format(steps=60, ckpt=0, traj=0)
+                      + '[sweep]\n"fluid.eta" = [2.0]\n', "sweep.toml")  # fmt: skip
+        r = vrheo("sweep", str(sweep), "--out", str(out), "--workers", "1",
+                  cwd=tmp_path)  # fmt: skip
+        assert r.returncode == 2 and "in use" in r.stderr
+    assert files() == before
+    # released: the run folder is usable again, its lock file left in place
+    r = vrheo("run", str(f), "--out", str(out), "--overwrite", cwd=tmp_path)
+    assert r.returncode == 0 and (out / LOCK_NAME).exists()
+
+
+def test_a_failed_sweep_member_keeps_its_traceback(tmp_path):
+    from vrheo.experiment.sweep import TRACEBACK_NAME, run_sweep_member
+
+    bad = {"geometry": {"dim": 2, "l": [3.2]}, "run": {"steps": -5}}
+    row = run_sweep_member(bad, str(tmp_path / "m"))
+    assert row["status"] == "failed" and row["traceback"]
+    text = (tmp_path / "m" / TRACEBACK_NAME).read_text()
+    assert "Traceback" in text and "run.steps" in text

@@ -7,19 +7,36 @@ input happens before the folder is created, so a refused run leaves nothing.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 
 from ..errors import VrheoError
+from ..io.lock import LOCK_NAME, FolderInUse, FolderLock
 from ..io.schema import ExperimentConfig
 from ..measure.stress import PART_NAMES
 from .core import Experiment, Progress
 
 
 class RunFolderError(VrheoError):
-    """A run folder cannot be used (exists already, not a run, incomplete)."""
+    """A run folder cannot be used (exists already, not a run, incomplete, in
+    use by another process)."""
+
+
+@contextlib.contextmanager
+def locked(folder) -> Iterator[None]:
+    """Hold ``folder``'s lock (``vrheo.io.lock``); another holder is refused
+    with ``RunFolderError``."""
+    try:
+        lock = FolderLock(folder).acquire()
+    except FolderInUse as exc:
+        raise RunFolderError(str(exc)) from None
+    try:
+        yield
+    finally:
+        lock.release()
 
 
 def _write_checkpoint(exp: Experiment, run_dir, config_text: str) -> None:
@@ -128,7 +145,7 @@ def prepare_run_dir(run_dir, overwrite: bool = False, remove: bool = True):
     from ..io.outputs import MANIFEST_NAME
 
     run_dir = Path(run_dir)
-    if run_dir.exists() and any(run_dir.iterdir()):
+    if run_dir.exists() and any(p.name != LOCK_NAME for p in run_dir.iterdir()):
         if not overwrite:
             raise RunFolderError(
                 f"run folder {run_dir} exists and is not empty: choose another "
@@ -139,8 +156,14 @@ def prepare_run_dir(run_dir, overwrite: bool = False, remove: bool = True):
                 f"--overwrite refused: {run_dir} is not a vrheo run folder "
                 f"(no {MANIFEST_NAME})"
             )
-        if remove:
-            shutil.rmtree(run_dir)
+        if remove:  # everything but the lock this process may hold
+            for p in run_dir.iterdir():
+                if p.name == LOCK_NAME:
+                    continue
+                if p.is_dir() and not p.is_symlink():
+                    shutil.rmtree(p)
+                else:
+                    p.unlink()
     return run_dir
 
 
@@ -160,10 +183,6 @@ def start_run(
     """
     from pathlib import Path
 
-    from ..io.checkpoint import atomic_write_text
-    from ..io.outputs import CONFIG_NAME, MANIFEST_NAME, provenance, write_json
-    from ..io.sweep_config import dumps_toml
-
     run_dir = prepare_run_dir(Path(run_dir), overwrite, remove=False)
     if isinstance(experiment, Experiment):
         exp = experiment
@@ -174,10 +193,19 @@ def start_run(
             )
     else:
         exp = Experiment(experiment)  # may raise ConfigError: nothing touched
+    with locked(run_dir):
+        return _start(exp, run_dir, overwrite, progress)
+
+
+def _start(exp: Experiment, run_dir, overwrite: bool, progress) -> dict[str, Any]:
+    """:func:`start_run` once the experiment is built and the folder locked."""
+    from ..io.checkpoint import atomic_write_text
+    from ..io.outputs import CONFIG_NAME, MANIFEST_NAME, provenance, write_json
+    from ..io.sweep_config import dumps_toml
+
     cfg = exp.cfg
     prepare_run_dir(run_dir, overwrite)  # the old run goes only now
     config_text = dumps_toml(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
     exp.open_trajectory(run_dir)
     atomic_write_text(run_dir / CONFIG_NAME, config_text)
     man = provenance(cfg.run.seed, exp.threads)
@@ -222,12 +250,18 @@ def resume_run(
     """
     from pathlib import Path
 
+    run_dir = Path(run_dir)
+    cfg = load_run_config(run_dir)
+    with locked(run_dir):
+        return _resume(cfg, run_dir, progress)
+
+
+def _resume(cfg: ExperimentConfig, run_dir, progress) -> dict[str, Any]:
+    """:func:`resume_run` once the folder is locked."""
     from ..io.checkpoint import latest_checkpoint, load_checkpoint
     from ..io.outputs import MANIFEST_NAME, RESULTS_NAME, read_json, write_json
     from ..io.sweep_config import dumps_toml
 
-    run_dir = Path(run_dir)
-    cfg = load_run_config(run_dir)
     man_path = run_dir / MANIFEST_NAME
     man = read_json(man_path) if man_path.exists() else {}
     if man.get("status") == "finished" and (run_dir / RESULTS_NAME).exists():

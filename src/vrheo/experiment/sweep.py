@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..io.config import override_steps
-from .rundir import resume_run, start_run
+from .rundir import locked, resume_run, start_run
 
 
 def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
@@ -52,6 +52,7 @@ def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
             "member": name,
             "status": "failed",
             "error": f"{type(exc).__name__}: {exc}",
+            "traceback": _keep_traceback(folder),
             "results": {},
             "main_quantity": None,
         }
@@ -62,6 +63,25 @@ def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
         "main_quantity": payload.get("main_quantity"),
         "error": None,
     }
+
+
+#: where a failed member keeps its traceback
+TRACEBACK_NAME = "traceback.txt"
+
+
+def _keep_traceback(folder) -> str | None:
+    """Write the traceback being handled to ``folder/traceback.txt``; its path
+    (None when the folder cannot be written)."""
+    import traceback
+
+    from ..io.checkpoint import atomic_write_text
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(folder / TRACEBACK_NAME, traceback.format_exc())
+    except OSError:
+        return None
+    return str(folder / TRACEBACK_NAME)
 
 
 def _curve_points(
@@ -224,10 +244,16 @@ def run_sweep(
     """
     from pathlib import Path
 
-    from ..io.outputs import write_json
-
     log = log or (lambda s: None)
     out_dir = Path(out_dir)
+    with locked(out_dir):  # a second sweep on this folder is refused
+        return _sweep(spec, members, out_dir, scheduler, n_workers, steps, log)
+
+
+def _sweep(spec, members, out_dir, scheduler, n_workers, steps, log) -> dict[str, Any]:
+    """:func:`run_sweep` once the sweep folder is locked."""
+    from ..io.outputs import write_json
+
     (out_dir / "members").mkdir(parents=True, exist_ok=True)
     tasks = _member_tasks(members, out_dir, steps)
     rows = _run_on_dask(tasks, scheduler, n_workers, log)
@@ -310,6 +336,7 @@ def _run_on_dask(
             log(
                 f"member {m.name}: {r['status']}"
                 + (f" ({r['error']})" if r.get("error") else "")
+                + (f"; traceback in {r['traceback']}" if r.get("traceback") else "")
             )
     finally:
         client.close()
