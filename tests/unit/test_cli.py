@@ -212,6 +212,16 @@ def test_sweep_on_local_dask_cluster_and_no_rerun(tmp_path):
     assert [row["status"] for row in summary["table"]] == ["finished"] * 2
     assert summary["flow_curve"]["x"] == [2.0, 4.0]
     assert all(e > 0 for e in summary["flow_curve"]["error"])
+    import pandas as pd
+
+    flat = pd.read_csv(out / "sweep_table.csv")  # one row per member
+    assert list(flat["member"]) == ["eta=2_r0", "eta=4_r0"]
+    assert list(flat["fluid.eta"]) == [2.0, 4.0]
+    qty = summary["main_quantity"]
+    assert {qty, f"{qty}_error", "status"} <= set(flat.columns)
+    assert np.allclose(
+        flat[qty], [r["results"][qty]["value"] for r in summary["table"]]
+    )
     member = out / "members" / "eta=2_r0"
     stamp = (member / "results.json").stat().st_mtime_ns
     # an interrupted sweep resumed: finished members are not rerun
@@ -333,3 +343,22 @@ def test_a_failed_sweep_member_keeps_its_traceback(tmp_path):
     assert row["status"] == "failed" and row["traceback"]
     text = (tmp_path / "m" / TRACEBACK_NAME).read_text()
     assert "Traceback" in text and "run.steps" in text
+
+
+def test_flat_sweep_table_csv_and_parquet(tmp_path):
+    import pandas as pd
+
+    from vrheo.experiment.sweep import write_flat_table
+
+    table = [
+        {"member": "a", "replica": 0, "status": "finished", "overrides": {"x": 1.0},
+         "results": {"eta": {"value": 2.0, "error": 0.1}}},
+        {"member": "b", "replica": 0, "status": "failed", "error": "E: boom",
+         "overrides": {"x": 2.0}, "results": {}},
+    ]  # fmt: skip
+    paths = write_flat_table(table, tmp_path)
+    df = pd.read_csv(tmp_path / "sweep_table.csv")
+    assert list(df["member"]) == ["a", "b"] and df["eta_error"][0] == 0.1
+    assert np.isnan(df["eta"][1]) and df["error"][1] == "E: boom"
+    pytest.importorskip("pyarrow")
+    assert pd.read_parquet(paths[1]).shape == df.shape

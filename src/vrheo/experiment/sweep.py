@@ -65,6 +65,52 @@ def run_sweep_member(config: dict[str, Any], run_dir: str) -> dict[str, Any]:
     }
 
 
+#: the flat sweep table (one row per member)
+TABLE_NAME = "sweep_table"
+
+
+def flat_table(table: list[dict[str, Any]]):
+    """The sweep as a pandas DataFrame: one row per member (``member``,
+    ``replica``, ``status``, ``error``, one column per swept key), one column
+    per result (its value) and ``<result>_error`` (its standard error)."""
+    import pandas as pd
+
+    rows = []
+    for r in table:
+        row: dict[str, Any] = {
+            "member": r["member"],
+            "replica": r.get("replica"),
+            "status": r.get("status"),
+            "error": r.get("error"),
+        }
+        row.update(r.get("overrides", {}))
+        for name, v in r.get("results", {}).items():
+            if isinstance(v, dict) and "value" in v:
+                row[name] = v["value"]
+                row[f"{name}_error"] = v.get("error")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def write_flat_table(table: list[dict[str, Any]], out_dir) -> list[str]:
+    """Write ``sweep_table.csv`` (and ``sweep_table.parquet`` when pyarrow is
+    installed: ``pip install vrheo[parquet]``); the paths written."""
+    from ..io.checkpoint import atomic_write_text
+
+    df = flat_table(table)
+    csv = out_dir / f"{TABLE_NAME}.csv"
+    atomic_write_text(csv, df.to_csv(index=False))
+    out = [str(csv)]
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return out
+    pq = out_dir / f"{TABLE_NAME}.parquet"
+    df.to_parquet(pq, index=False)
+    out.append(str(pq))
+    return out
+
+
 #: where a failed member keeps its traceback
 TRACEBACK_NAME = "traceback.txt"
 
@@ -270,6 +316,7 @@ def _sweep(spec, members, out_dir, scheduler, n_workers, steps, log) -> dict[str
         "curves": _curves(spec, table, qty),
     }
     write_json(out_dir / "sweep_results.json", summary)
+    write_flat_table(table, out_dir)
     from ..analysis.report import write_report
 
     write_report(out_dir)
