@@ -174,6 +174,7 @@ def test_run_writes_the_run_folder_and_report(tmp_path):
     with gsd.hoomd.open(str(out / "trajectory.gsd")) as t:
         assert [int(fr.configuration.step) for fr in t] == [0, 100, 200]
         assert t[0].particles.N == 256
+        assert np.all(t[0].log["particles/region"] == 0)  # a periodic box: "core"
     # refusal to overwrite, exit 2
     again = vrheo("run", str(f), "--out", str(out), cwd=tmp_path)
     assert again.returncode == 2 and "exists" in again.stderr
@@ -362,3 +363,35 @@ def test_flat_sweep_table_csv_and_parquet(tmp_path):
     assert np.isnan(df["eta"][1]) and df["error"][1] == "E: boom"
     pytest.importorskip("pyarrow")
     assert pd.read_parquet(paths[1]).shape == df.shape
+
+
+def test_gsd_frames_carry_each_particles_region(tmp_path):
+    import gsd.hoomd
+
+    from vrheo.experiment import Experiment
+    from vrheo.flow.domain import REGION_BC, REGION_BUFFER, REGION_CORE
+    from vrheo.io.outputs import REGION_CODES
+
+    assert (REGION_CODES["core"], REGION_CODES["shell"], REGION_CODES["buffer"]) == (
+        REGION_CORE, REGION_BC, REGION_BUFFER)  # fmt: skip
+    exp = Experiment.from_parts(
+        geometry={"dim": 2, "l": [1.6], "l_bc": 1.6, "l_0": 0.8, "dx": 0.2},
+        flow={"preset": "simple_shear", "gamma_dot": 1.0},
+        run={"steps": 20, "threads": 1},
+        output={"trajectory_every": 10},
+    )
+    exp.open_trajectory(tmp_path)
+    exp.run_to()
+    with gsd.hoomd.open(str(tmp_path / "trajectory.gsd")) as t:
+        fr = t[-1]
+    region = fr.log["particles/region"]
+    assert region.shape == (fr.particles.N,)
+    assert set(np.unique(region)) == {0, 1, 2}
+    # in tag order, as the positions: the core is the box's centre
+    pos = fr.particles.position[:, :2]
+    assert np.all(np.abs(pos[region == 0]) < 0.8 + 1e-6)
+    assert exp.domain is not None
+    want = exp.domain.classify(exp.sim.state.pos)
+    by_tag = np.empty_like(want)
+    by_tag[exp.sim.state.tag] = want
+    assert np.array_equal(region, by_tag)

@@ -251,17 +251,25 @@ class Experiment:
 
     def open_trajectory(self, run_dir: Path) -> None:
         """Write a GSD trajectory into ``run_dir`` every
-        ``output.trajectory_every`` steps (nothing when that is 0)."""
+        ``output.trajectory_every`` steps (nothing when that is 0), each
+        frame with the particles' regions in ``log/particles/region``."""
         cfg = self.cfg
         if self.trajectory is not None or cfg.output.trajectory_every <= 0:
             return
         from ..io.outputs import TRAJECTORY_NAME, TrajectoryWriter
 
+        domain = self.domain
         self.trajectory = TrajectoryWriter(
             run_dir / TRAJECTORY_NAME,
             cfg.geometry.dim,
             cfg.box_lengths,
             bonds=None if self.bonds is None else self.bonds.bonds,
+            # core / shell / buffer (walls are marked by the writer)
+            regions=(
+                (lambda st: domain.classify(st.pos))
+                if domain is not None
+                else (lambda st: np.zeros(st.n, dtype=np.int8))
+            ),
         )
         self.sim.add(TrajectoryOp(self.trajectory, cfg.output.trajectory_every))
 

@@ -26,6 +26,7 @@ import platform
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -170,6 +171,11 @@ def read_profiles(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, An
     return out, attrs
 
 
+#: ``log/particles/region`` codes of the GSD trajectory (the shell is the
+#: boundary-condition region Omega_bc; a periodic box is all "core")
+REGION_CODES = {"core": 0, "shell": 1, "buffer": 2, "wall": 3}
+
+
 class TrajectoryWriter:
     """GSD trajectory frames (HOOMD schema, read by OVITO and gsd.hoomd).
 
@@ -179,6 +185,11 @@ class TrajectoryWriter:
     ``bonds`` (an (M, 2) table of tags, e.g. ``FENEBonds.bonds``) also
     ``chain`` (mobile particles of typeid 1) and the bonds (type ``fene``), so
     that OVITO draws the chains.
+
+    With ``regions`` (a function of the state giving each particle's region
+    code, in the state's order) every frame carries ``log/particles/region``
+    (int8, :data:`REGION_CODES`: 0 core, 1 shell, 2 buffer, 3 wall), which
+    OVITO reads as a particle property to colour by.
 
     On resume, :meth:`truncate` drops frames written after the checkpoint, so
     the trajectory equals the uninterrupted one.
@@ -190,8 +201,10 @@ class TrajectoryWriter:
         dim: int,
         box_lengths: np.ndarray,
         bonds: np.ndarray | None = None,
+        regions: Callable[[Any], np.ndarray] | None = None,
     ) -> None:
         self.path = Path(path)
+        self.regions = regions
         self.bonds = None if bonds is None else np.asarray(bonds, dtype=np.uint32)
         self.dim = dim
         self.L3 = np.ones(3)
@@ -241,6 +254,12 @@ class TrajectoryWriter:
             fr.bonds.typeid = np.zeros(self.bonds.shape[0], dtype=np.uint32)
             fr.bonds.group = self.bonds
         fr.particles.typeid = typeid
+        if self.regions is not None:
+            code = np.asarray(self.regions(state), dtype=np.int8).copy()
+            code[state.frozen != 0] = REGION_CODES["wall"]
+            in_tag_order = np.empty_like(code)
+            in_tag_order[state.tag] = code
+            fr.log["particles/region"] = in_tag_order
         mode = "r+" if self.path.exists() else "w"
         with gsd.hoomd.open(str(self.path), mode) as f:
             f.append(fr)
