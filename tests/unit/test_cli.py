@@ -395,3 +395,86 @@ def test_gsd_frames_carry_each_particles_region(tmp_path):
     by_tag = np.empty_like(want)
     by_tag[exp.sim.state.tag] = want
     assert np.array_equal(region, by_tag)
+
+
+# -- start from a GSD frame --------------------------------------------------------
+def test_a_run_starts_from_the_last_frame_of_a_finished_run(tmp_path):
+    import gsd.hoomd
+
+    f = write(tmp_path, SMALL.format(steps=100, ckpt=0, traj=50))
+    first = tmp_path / "first"
+    assert vrheo("run", str(f), "--out", str(first), cwd=tmp_path).returncode == 0
+    with gsd.hoomd.open(str(first / "trajectory.gsd")) as t:
+        last = t[-1]
+    text = f.read_text().replace(
+        "[run]\n", f'[run]\ninitial_state = "{first / "trajectory.gsd"}"\n'
+    )
+    g = write(tmp_path, text, "again.toml")
+    second = tmp_path / "second"
+    r = vrheo("run", str(g), "--out", str(second), "--steps", "1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with gsd.hoomd.open(str(second / "trajectory.gsd")) as t:
+        start = t[0]
+    assert np.allclose(start.particles.position, last.particles.position, atol=1e-5)
+    assert np.array_equal(start.particles.velocity, last.particles.velocity)
+
+
+def test_a_hoomd_frame_without_velocities_gets_thermal_ones(tmp_path):
+    import gsd.hoomd
+
+    from vrheo.experiment import Experiment
+
+    rng = np.random.default_rng(0)
+    fr = gsd.hoomd.Frame()
+    fr.configuration.box = [3.2, 3.2, 1.0, 0, 0, 0]
+    fr.configuration.dimensions = 2
+    # a jittered 14 x 14 lattice: another N than the config's 16 x 16
+    side = (np.arange(14) + 0.5) * 3.2 / 14 - 1.6
+    xy = np.stack(np.meshgrid(side, side), -1).reshape(-1, 2)
+    fr.particles.N = 196
+    pos = np.zeros((196, 3), dtype=np.float32)
+    pos[:, :2] = xy + rng.uniform(-0.01, 0.01, xy.shape)
+    fr.particles.position = pos
+    fr.particles.types = ["A"]
+    path = tmp_path / "hoomd.gsd"
+    with gsd.hoomd.open(str(path), "w") as t:
+        t.append(fr)
+    exp = Experiment.from_parts(
+        geometry={"dim": 2, "l": [3.2], "dx": 0.2},
+        run={"steps": 5, "threads": 1, "initial_state": str(path)},
+    )
+    st = exp.sim.state
+    assert st.n == 196 and st.mass[0] == pytest.approx(3.2**2 / 196)
+    assert np.allclose(np.sort(st.pos[:, 0]), np.sort(pos[:, 0] + 1.6), atol=1e-6)
+    assert 0.5 < st.vel[:, :2].var() * st.mass[0] < 1.5  # kT = 1
+    exp.run_to()
+
+
+@pytest.mark.parametrize(
+    "extra, key",
+    [
+        ('initial_state = "missing.gsd"', "run.initial_state"),
+        ('initial_state = "frame.gsd"\ninitial_frame = 5', "run.initial_frame"),
+    ],
+)
+def test_bad_initial_states_are_refused_naming_the_key(tmp_path, extra, key):
+    import gsd.hoomd
+
+    fr = gsd.hoomd.Frame()
+    fr.configuration.box = [3.2, 3.2, 1.0, 0, 0, 0]
+    fr.configuration.dimensions = 2
+    fr.particles.N = 1
+    fr.particles.position = np.zeros((1, 3), dtype=np.float32)
+    with gsd.hoomd.open(str(tmp_path / "frame.gsd"), "w") as t:
+        t.append(fr)
+    f = write(tmp_path, SMALL.format(steps=10, ckpt=0, traj=0)
+              .replace("[run]\n", f"[run]\n{extra}\n"))  # fmt: skip
+    r = vrheo("run", str(f), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert r.returncode == 2 and key in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+    # a box that is not the config's
+    g = write(tmp_path, SMALL.replace("l = 3.2", "l = 4.0").format(
+        steps=10, ckpt=0, traj=0).replace(
+        "[run]\n", '[run]\ninitial_state = "frame.gsd"\n'), "box.toml")  # fmt: skip
+    r = vrheo("check", str(g), cwd=tmp_path)
+    assert r.returncode == 2 and "config's box" in r.stderr

@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from ..flow.imposition import VelocityImposition
     from ..flow.protocol import Amplitude
     from ..flow.walls import Wall
+    from ..io.initial_state import Frame
     from ..polymers import FENEBonds
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -69,14 +70,28 @@ def build_fluid(cfg: ExperimentConfig) -> SDPDFluid:
     )
 
 
+def initial_frame(cfg: ExperimentConfig) -> Frame | None:
+    """The GSD frame of ``run.initial_state`` (None: start on a lattice)."""
+    if cfg.run.initial_state is None:
+        return None
+    from ..io.initial_state import read_frame
+
+    return read_frame(cfg.run.initial_state, cfg.run.initial_frame)
+
+
 def box_state(cfg: ExperimentConfig, fluid: SDPDFluid) -> State:
-    """A lattice filling the whole periodic box at temperature ``kT``."""
+    """A lattice (or the frame of ``run.initial_state``) filling the whole
+    periodic box, with thermal velocities at ``kT`` (or the frame's)."""
     g = cfg.geometry
     box = Box(tuple(cfg.box_lengths))
-    pos = lattice_positions(box, g.dx, g.lattice)
+    fr = initial_frame(cfg)
+    pos = lattice_positions(box, g.dx, g.lattice) if fr is None else fr.pos
     n = pos.shape[0]
     mass = fluid.rho0 * box.volume / n
-    vel = maxwell_boltzmann(n, g.dim, fluid.kT, mass, cfg.run.seed)
+    if fr is not None and fr.vel is not None:
+        vel = fr.vel.copy()
+    else:
+        vel = maxwell_boltzmann(n, g.dim, fluid.kT, mass, cfg.run.seed)
     return State(box, pos, vel, mass=mass)
 
 
@@ -158,9 +173,12 @@ def boundary_flow(
         field = ClockedField(field, amplitude)
     if target is not None:
         field = target(field)
+    fr = initial_frame(cfg)
     state = domain.build(
-        fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner"
-    )
+        fluid, cfg.run.seed, lattice=g.lattice, field=field, flow_init="inner",
+        positions=None if fr is None else fr.pos,
+        velocities=None if fr is None else fr.vel,
+    )  # fmt: skip
     imposition = VelocityImposition(
         field,
         domain,

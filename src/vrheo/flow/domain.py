@@ -222,6 +222,8 @@ class FlowDomain:
         lattice: str | None = None,
         field: VelocityField | Callable[[np.ndarray], np.ndarray] | None = None,
         flow_init: str = "bc",
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
     ) -> State:
         """A filled ``vrheo.State``: lattice, mass ``rho0 V/N``, MB velocities.
 
@@ -234,17 +236,26 @@ class FlowDomain:
                 it is added to the thermal velocities where ``flow_init`` says.
             flow_init: ``"bc"`` (Omega_bc only), ``"inner"`` (core and
                 Omega_bc: the core starts at its steady target) or ``"all"``.
+            positions: (N, 3) positions instead of the lattice (a start from
+                a saved frame); ``velocities``: theirs (then no field is
+                added: they carry the flow already).
         """
         fdim = fluid.dim
         if fdim != self.dim:
             raise ConfigError("fluid.dim", fdim, f"the domain dimension {self.dim}")
         if flow_init not in ("bc", "inner", "all"):
             raise ConfigError("flow_init", flow_init, "'bc', 'inner' or 'all'")
-        pos = lattice_positions(self.box, self.dx, lattice)
+        if positions is None:
+            pos = lattice_positions(self.box, self.dx, lattice)
+        else:
+            pos = np.ascontiguousarray(positions, dtype=np.float64)
         n = pos.shape[0]
         rho0 = fluid.rho0
         mass = rho0 * self.box.volume / n
         kT = fluid.kT if kT is None else float(kT)
+        if velocities is not None:
+            vel = np.array(velocities, dtype=np.float64)
+            return State(self.box, pos, vel, mass=mass)
         vel = maxwell_boltzmann(n, self.dim, kT, mass, seed)
         if field is not None:
             region = self.classify(pos)

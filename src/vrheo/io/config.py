@@ -27,6 +27,7 @@ from pydantic import ValidationError
 
 from ..polymers import chain_count
 from .derived import chain_counts, lattice_count, time_step, time_step_limits_of
+from .initial_state import check_initial_state
 from .problems import ConfigProblems, Problem, problems_from_validation
 from .protocol_checks import check_protocol, cycles_set_length
 from .schema import (
@@ -122,6 +123,10 @@ def validate_experiment(
         if not ff.is_absolute():
             ff = (Path(base_dir) / ff).resolve()
         cfg.flow.field_file = str(ff)
+    if cfg.run.initial_state is not None:
+        ini = Path(cfg.run.initial_state)
+        if not ini.is_absolute():
+            cfg.run.initial_state = str((Path(base_dir) / ini).resolve())
     problems = check_experiment(cfg)
     if problems:
         raise ConfigProblems(problems)
@@ -212,6 +217,7 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
     if cfg.units is not None:
         out.extend(check_units(cfg.units))
     out += _check_run(cfg, out)
+    out += check_initial_state(cfg)
     out = list({str(q): q for q in out}.values())  # one line per problem
     return out + _check_length(cfg, out)
 

@@ -401,6 +401,16 @@ class RunConfig(BaseModel):
         0, ge=0, description="checkpoint period [steps]; 0: none"
     )
     force_dt: bool = Field(False, description="accept a dt above the stability limit")
+    initial_state: str | None = Field(
+        None,
+        description="start from this GSD frame (HOOMD's, or a vrheo run's "
+        "trajectory.gsd) instead of a lattice: its positions and velocities "
+        "(thermal ones when it has none); its box must be the config's; not "
+        "with [fluid.chains]",
+    )
+    initial_frame: int = Field(
+        -1, description="frame of initial_state (negative: from the end; -1 the last)"
+    )
 
     @field_validator("dt", mode="before")
     @classmethod
