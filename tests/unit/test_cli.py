@@ -209,6 +209,7 @@ def test_sweep_on_local_dask_cluster_and_no_rerun(tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "local Dask cluster: 2 worker(s)" in r.stdout
+    assert "[1/2] member" in r.stdout and "[2/2] member" in r.stdout  # progress
     summary = json.loads((out / "sweep_results.json").read_text())
     assert [row["status"] for row in summary["table"]] == ["finished"] * 2
     assert summary["flow_curve"]["x"] == [2.0, 4.0]

@@ -374,14 +374,14 @@ def _run_on_dask(
             ): m
             for m, d, path in tasks
         }
-        for fut in as_completed(futures):
+        for done, fut in enumerate(as_completed(futures), start=1):
             m = futures[fut]
             r = fut.result()
             r["overrides"] = m.overrides
             r["replica"] = m.replica
             rows[m.name] = r
             log(
-                f"member {m.name}: {r['status']}"
+                f"[{done}/{len(futures)}] member {m.name}: {r['status']}"
                 + (f" ({r['error']})" if r.get("error") else "")
                 + (f"; traceback in {r['traceback']}" if r.get("traceback") else "")
             )
