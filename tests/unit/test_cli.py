@@ -479,3 +479,33 @@ def test_bad_initial_states_are_refused_naming_the_key(tmp_path, extra, key):
         "[run]\n", '[run]\ninitial_state = "frame.gsd"\n'), "box.toml")  # fmt: skip
     r = vrheo("check", str(g), cwd=tmp_path)
     assert r.returncode == 2 and "config's box" in r.stderr
+
+
+# -- sweeps as batch jobs (dask-jobqueue) ------------------------------------------
+@pytest.mark.parametrize("system, marker", [("slurm", "#SBATCH"), ("pbs", "#PBS")])
+def test_sweep_renders_the_batch_job_script(tmp_path, system, marker):
+    pytest.importorskip("dask_jobqueue")
+    f = write(tmp_path, SMALL.format(steps=60, ckpt=0, traj=0)
+              + '[sweep]\n"fluid.eta" = [2.0, 4.0]\n', "sweep.toml")  # fmt: skip
+    r = vrheo("sweep", str(f), "--batch", system, "--batch-option", "queue=short",
+              "--batch-option", "walltime=00:30:00", "--print-job-script",
+              cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert marker in r.stdout and "short" in r.stdout and "00:30:00" in r.stdout
+    assert "export NUMBA_NUM_THREADS=1" in r.stdout  # single-threaded members
+    assert not (tmp_path / "runs").exists()  # nothing submitted, nothing written
+    bad = vrheo("sweep", str(f), "--batch", system, "--batch-option", "nonsense",
+                "--print-job-script", cwd=tmp_path)  # fmt: skip
+    assert bad.returncode == 2 and "--batch-option" in bad.stderr
+
+
+def test_sweep_members_run_as_jobs_on_the_local_stand_in(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=60, ckpt=0, traj=0)
+              + '[sweep]\n"fluid.eta" = [2.0, 4.0]\n', "sweep.toml")  # fmt: skip
+    out = tmp_path / "sw"
+    r = vrheo("sweep", str(f), "--out", str(out), "--batch", "local", "--jobs", "2",
+              cwd=tmp_path, timeout=170)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "local cluster: 2 job(s)" in r.stdout
+    summary = json.loads((out / "sweep_results.json").read_text())
+    assert [row["status"] for row in summary["table"]] == ["finished"] * 2

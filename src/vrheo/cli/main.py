@@ -383,8 +383,51 @@ def cmd_report(args) -> int:
     return EXIT_OK
 
 
+def _batch_spec(args) -> dict:
+    """``run_sweep``'s ``batch`` from ``--batch``, ``--jobs``, ``--batch-option``
+    (numbers parsed; raises ``ConfigError`` on a malformed option)."""
+    from ..errors import ConfigError
+
+    opts: dict = {}
+    for item in args.batch_option:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError("--batch-option", item, "KEY=VALUE")
+        try:
+            opts[key] = int(value)
+        except ValueError:
+            try:
+                opts[key] = float(value)
+            except ValueError:
+                opts[key] = value
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "an integer >= 1")
+    return {"system": args.batch, "jobs": args.jobs, "options": opts}
+
+
+def _print_job_script(batch: dict) -> int:
+    """Print the job script of ``batch`` (nothing submitted)."""
+    from ..errors import ConfigError
+    from ..experiment.sweep import batch_cluster
+
+    if batch["system"] == "local":
+        _err("--print-job-script: the local stand-in has no job script")
+        return EXIT_BAD_INPUT
+    try:
+        cluster = batch_cluster(batch["system"], batch["options"])
+    except ConfigError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    try:
+        print(cluster.job_script())
+    finally:
+        cluster.close()
+    return EXIT_OK
+
+
 def cmd_sweep(args) -> int:
     """Run a sweep file's members in parallel on Dask and assemble the table."""
+    from ..errors import ConfigError
     from ..experiment import RunFolderError, run_sweep
     from ..io.config import ConfigProblems
     from ..io.sweep_config import load_sweep
@@ -396,6 +439,15 @@ def cmd_sweep(args) -> int:
             _err(line)
         return EXIT_BAD_INPUT
     out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    batch = None
+    if args.batch is not None:
+        try:
+            batch = _batch_spec(args)
+        except ConfigError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+        if args.print_job_script:
+            return _print_job_script(batch)
     try:
         summary = run_sweep(
             spec,
@@ -405,8 +457,9 @@ def cmd_sweep(args) -> int:
             n_workers=args.workers,
             steps=args.steps,
             log=print,
+            batch=batch,
         )
-    except RunFolderError as exc:
+    except (RunFolderError, ConfigError) as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
     failed = [r for r in summary["table"] if r.get("status") != "finished"]
@@ -527,6 +580,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument(
         "--steps", type=int, default=None, help="override run.steps of every member"
+    )
+    w.add_argument(
+        "--batch",
+        default=None,
+        choices=("slurm", "pbs", "local"),
+        help="submit the members as batch jobs through dask-jobqueue (one "
+        "single-threaded worker per job; local: a stand-in on this machine)",
+    )
+    w.add_argument(
+        "--jobs", type=int, default=None, help="batch jobs (default: one per member)"
+    )
+    w.add_argument(
+        "--batch-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a dask-jobqueue option of every job, e.g. queue=short, "
+        "account=proj, walltime=02:00:00, memory=4GB (repeatable)",
+    )
+    w.add_argument(
+        "--print-job-script",
+        action="store_true",
+        help="print the batch job script and exit (nothing is submitted)",
     )
     w.set_defaults(fn=cmd_sweep)
     k = sub.add_parser("calibrate", help="velocity-decay and l_bc checks")

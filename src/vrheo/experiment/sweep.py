@@ -271,6 +271,7 @@ def run_sweep(
     n_workers: int | None = None,
     steps: int | None = None,
     log: Callable[[str], None] | None = None,
+    batch: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run sweep members in parallel on Dask; write ``sweep_results.json``.
 
@@ -282,6 +283,9 @@ def run_sweep(
             default a ``LocalCluster`` of ``n_workers`` single-threaded worker
             processes (default: the machine's cores).
         steps: override ``run.steps`` of every member (trial runs).
+        batch: run the members as batch jobs instead, ``{"system": "slurm"
+            | "pbs" | "local", "jobs": n, "options": {...}}`` (dask-jobqueue,
+            :func:`batch_cluster`).
 
     Members whose folder holds a finished run are not rerun; interrupted ones
     resume from their last checkpoint. With ``scheduler``, ``out_dir`` must be
@@ -293,16 +297,18 @@ def run_sweep(
     log = log or (lambda s: None)
     out_dir = Path(out_dir)
     with locked(out_dir):  # a second sweep on this folder is refused
-        return _sweep(spec, members, out_dir, scheduler, n_workers, steps, log)
+        return _sweep(spec, members, out_dir, scheduler, n_workers, steps, log, batch)
 
 
-def _sweep(spec, members, out_dir, scheduler, n_workers, steps, log) -> dict[str, Any]:
+def _sweep(
+    spec, members, out_dir, scheduler, n_workers, steps, log, batch
+) -> dict[str, Any]:
     """:func:`run_sweep` once the sweep folder is locked."""
     from ..io.outputs import write_json
 
     (out_dir / "members").mkdir(parents=True, exist_ok=True)
     tasks = _member_tasks(members, out_dir, steps)
-    rows = _run_on_dask(tasks, scheduler, n_workers, log)
+    rows = _run_on_dask(tasks, scheduler, n_workers, log, batch)
     table = [rows[m.name] for m in members if m.name in rows]
     qty = next((r["main_quantity"] for r in table if r.get("main_quantity")), None)
     summary = {
@@ -337,20 +343,75 @@ def _member_tasks(members: list, out_dir, steps: int | None) -> list[tuple]:
     return tasks
 
 
+#: batch systems of ``vrheo sweep --batch`` (dask-jobqueue classes); "local"
+#: is a stand-in with the same code path on this machine
+BATCH_SYSTEMS = ("slurm", "pbs", "local")
+#: defaults of every batch job: one single-threaded worker
+BATCH_DEFAULTS: dict[str, Any] = {
+    "cores": 1,
+    "processes": 1,
+    "memory": "2GB",
+    "walltime": "01:00:00",
+    "job_script_prologue": ["export NUMBA_NUM_THREADS=1"],
+}
+
+
+def batch_cluster(system: str, options: dict[str, Any] | None = None) -> Any:
+    """A dask-jobqueue cluster (``SLURMCluster``, ``PBSCluster``) with
+    :data:`BATCH_DEFAULTS` updated by ``options``; not yet scaled.
+    ``"local"``: a ``LocalCluster`` (no jobs submitted), for tests.
+
+    Raises ``ConfigError`` naming ``--batch`` or ``--batch-option``."""
+    from ..errors import ConfigError
+
+    if system not in BATCH_SYSTEMS:
+        raise ConfigError("--batch", system, " or ".join(BATCH_SYSTEMS))
+    if system == "local":
+        import os
+
+        from dask.distributed import LocalCluster
+
+        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+        return LocalCluster(
+            n_workers=0, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+    try:
+        import dask_jobqueue
+    except ImportError:
+        raise ConfigError(
+            "--batch", system, "dask-jobqueue installed (pip install vrheo[cluster])"
+        ) from None
+    cls = {"slurm": dask_jobqueue.SLURMCluster, "pbs": dask_jobqueue.PBSCluster}
+    kw = {**BATCH_DEFAULTS, **(options or {})}
+    try:
+        return cls[system](**kw)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            "--batch-option", options, f"{system} options ({exc})"
+        ) from None
+
+
 def _run_on_dask(
     tasks: list[tuple],
     scheduler: str | None,
     n_workers: int | None,
     log: Callable[[str], None],
+    batch: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Run the members on a local cluster (or ``scheduler``); their rows by
-    member name, as they finish."""
+    """Run the members on a local cluster (or ``scheduler``, or batch jobs);
+    their rows by member name, as they finish."""
     import os
 
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
-    if scheduler is None:
+    if batch is not None:
+        cluster = batch_cluster(batch["system"], batch.get("options"))
+        jobs = max(1, min(int(batch.get("jobs") or len(tasks)), len(tasks)))
+        cluster.scale(jobs)
+        client = Client(cluster)
+        log(f"{batch['system']} cluster: {jobs} job(s) of one worker")
+    elif scheduler is None:
         n = n_workers or os.cpu_count() or 1
         n = max(1, min(n, len(tasks)))
         os.environ.setdefault("NUMBA_NUM_THREADS", "1")
