@@ -73,3 +73,17 @@ def test_hmm_channel_example_quick(tmp_path):
     rec = json.loads((tmp_path / "hmm_channel.json").read_text())
     assert rec["micro_calls"] == 4 * 6 and (tmp_path / "hmm_channel.png").exists()
     assert 0 < rec["analysis"]["centre_ratio"] < 2
+
+
+@pytest.mark.parametrize("name", ["python_api_shear", "python_api_user_field"])
+def test_python_api_examples_run_a_few_hundred_steps(name, capsys):
+    """The Python-API guide's scripts (no TOML), 300 steps each."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--steps", "300"]) == 0
+    out = capsys.readouterr().out
+    assert "value" in out and "error" in out
+    assert ("eta_s" in out) if name == "python_api_shear" else ("sigma_xy" in out)
