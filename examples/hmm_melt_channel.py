@@ -142,9 +142,55 @@ def compare(out: Path) -> dict:
         "direct_centre_error": d_err.tolist(),
         "hmm_centre": h_at.tolist(),
     }
+    res.update(model_route(hmm, t_d))
+    fit = res.pop("_fit", None)
+    if fit is not None:  # the fitted model as files a continuum solver reads
+        from vrheo.coupling import write_json, write_openfoam
+
+        write_json(fit, out / "cross_fit.json")
+        write_openfoam(fit, out / "openfoam_case", rho=hmm["rho"])
     (out / "compare.json").write_text(json.dumps(res, indent=1, default=float))
     plot(res, out / "hmm_melt_channel.png")
     return res
+
+
+def model_route(hmm: dict, t_d: np.ndarray) -> dict:
+    """The sequential route beside HMM: a Cross model fitted to the cells'
+    steady responses (each face's mean sigma_xy over its mean rate), and the
+    same channel run on it."""
+    import warnings
+
+    from vrheo.coupling import ChannelFlow, ModelStress, fit_flow_curve
+    from vrheo.measure.statistics import mean_with_error
+
+    spec, hist = hmm["spec"], hmm["history"]
+    u = np.asarray(hist["u"])
+    dy = spec["H"] / spec["n_faces"]
+    # the rates each macro step handed the cells: from the velocities before it
+    rates = np.diff(np.vstack([np.zeros(u.shape[1]), u[:-1]]), axis=1) / dy
+    shear = np.asarray(hist["shear"])
+    steady = np.asarray(hist["time"]) >= spec["t_steady"]
+    x, y, e = [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for j in range(shear.shape[1]):
+            r = rates[steady, j].mean()
+            m = mean_with_error(shear[steady, j], equilibrate=False)
+            x.append(abs(r))
+            y.append(m.mean / r)
+            e.append(m.sem / abs(r))
+        try:
+            fit = fit_flow_curve(x, y, e, model="cross")
+        except Exception as exc:  # too few or too flat points for four parameters
+            return {"model_fit": f"failed: {type(exc).__name__}: {exc}"}
+    ch = ChannelFlow(spec["H"], spec["n_faces"], hmm["rho"], spec["g"], spec["dt"])
+    h = ch.run(ModelStress(fit.model.shear_stress), spec["t_end"])
+    mid = len(hmm["nodes"]) // 2
+    return {
+        "model_fit": {"parameters": fit.parameters(), "quality": fit.quality()},
+        "model_centre": np.interp(t_d, h["time"], h["u"][:, mid]).tolist(),
+        "_fit": fit,
+    }
 
 
 def plot(res: dict, path: Path) -> None:
@@ -158,6 +204,8 @@ def plot(res: dict, path: Path) -> None:
     ax.errorbar(t, res["direct_centre"], res["direct_centre_error"], fmt=".",
                 label="direct (reverse Poiseuille box)")  # fmt: skip
     ax.plot(t, res["hmm_centre"], "-", label="HMM (8 melt cells)")
+    if "model_centre" in res:
+        ax.plot(t, res["model_centre"], "--", label="channel on the fitted Cross model")
     ax.set_xlabel("t")
     ax.set_ylabel("centre-line velocity")
     ax.set_title("FENE N = 4 melt, channel start-up")

@@ -178,8 +178,12 @@ def fit_flow_curve(
     lo = {"eta_0": 0, "eta_inf": 0, "lam": 0, "a": 0.1, "n": -1.0, "m": 0.1}
     hi = {"eta_0": np.inf, "eta_inf": np.inf, "lam": np.inf, "a": 10, "n": 1.5,
           "m": 10}  # fmt: skip
+    # a guess inside the bounds whatever the data (noisy points may be < 0)
+    p0 = [min(max(guess[n], lo[n] + 1e-9), hi[n] - 1e-9) for n in free]
+    if "eta_0" in free:
+        p0[free.index("eta_0")] = max(float(np.median(np.abs(y))), 1e-12)
     popt, pcov = curve_fit(
-        f, x, y, p0=[guess[n] for n in free], sigma=s, absolute_sigma=True,
+        f, x, y, p0=p0, sigma=s, absolute_sigma=True,
         bounds=([lo[n] for n in free], [hi[n] for n in free]), maxfev=20000,
     )  # fmt: skip
     res = (f(x, *popt) - y) / s
