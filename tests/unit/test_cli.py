@@ -509,3 +509,33 @@ def test_sweep_members_run_as_jobs_on_the_local_stand_in(tmp_path):
     assert "local cluster: 2 job(s)" in r.stdout
     summary = json.loads((out / "sweep_results.json").read_text())
     assert [row["status"] for row in summary["table"]] == ["finished"] * 2
+
+
+def test_profiles_open_in_xarray_with_dimensions_units_and_errors(tmp_path):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    text = (
+        "[geometry]\ndim = 2\nl = 3.2\nl_bc = 1.6\nl_0 = 0.8\ndx = 0.2\n"
+        '[flow]\npreset = "simple_shear"\ngamma_dot = 1.0\n'
+        "[run]\nsteps = 600\nseed = 2\n"
+        "[measurement]\nequilibration = 100\nsample_every = 5\nbins = 4\n"
+    )
+    f = write(tmp_path, text)
+    out = tmp_path / "run"
+    assert vrheo("run", str(f), "--out", str(out), cwd=tmp_path).returncode == 0
+    ds = xr.open_dataset(out / "profiles.h5", engine="h5netcdf")
+    assert ds["velocity"].dims == ("y", "component")
+    assert ds["stress"].dims == ("y", "part", "component", "component_j")
+    assert ds["velocity"].attrs["units"] == "length/time"
+    assert ds["stress_total"].attrs["units"] == "force/length"
+    assert ds["mass_density"].attrs["units"] == "mass/length^2"
+    assert np.allclose(ds["y"], ds["bin_centres"]) and ds.sizes["edge"] == 5
+    assert "kinetic" in ds["part"].attrs["labels"]
+    for name in ("number_density", "mass_density", "kT"):
+        assert np.all(ds[f"{name}_error"].values > 0), name
+    assert np.all(ds["velocity_error"].values[:, :2] > 0)
+    assert np.all(ds["stress_total_error"].values[:, :2, :2] > 0)
+    # the slab errors are those of the region stress, sqrt(bins) larger
+    res = json.loads((out / "results.json").read_text())["results"]
+    slab = float(ds["stress_total_error"].values[:, 0, 1].mean()) / np.sqrt(4)
+    assert 0.4 < slab / res["sigma_xy"]["error"] < 2.5

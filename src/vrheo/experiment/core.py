@@ -48,6 +48,10 @@ if TYPE_CHECKING:
     from ..io.outputs import TrajectoryWriter
 
 
+#: blocks of the production samples behind the profiles' per-slab errors
+PROFILE_BLOCKS = 16
+
+
 @dataclass
 class Progress:
     """What a progress display shows."""
@@ -229,6 +233,9 @@ class Experiment:
             * m.sample_every
         )
         timed = self.protocol.amplitude is not None
+        # per-slab errors from PROFILE_BLOCKS blocks of the production samples
+        n_prod = max(1, (self.derived.n_steps - m.equilibration) // m.sample_every)
+        block_samples = max(1, -(-n_prod // PROFILE_BLOCKS))
         return Recorder(
             m.sample_every,
             m.equilibration,
@@ -247,6 +254,7 @@ class Experiment:
             chains=self.chains,
             extra_columns=PROTOCOL_COLUMNS if timed else (),
             extra_values=(lambda: self.protocol.values(self)) if timed else None,
+            profile_blocks=(PROFILE_BLOCKS, block_samples),
         )
 
     def open_trajectory(self, run_dir: Path) -> None:

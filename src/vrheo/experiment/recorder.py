@@ -149,6 +149,7 @@ class Recorder:
         chains: Any = None,
         extra_columns: tuple[str, ...] = (),
         extra_values: Callable[[], list[float]] | None = None,
+        profile_blocks: tuple[int, int] = (0, 1),
     ) -> None:
         self.period = int(period)
         self.bonded = bonded
@@ -167,6 +168,7 @@ class Recorder:
         self.slabs = SlabProfile(
             (self.lo, self.hi), axis, self.nbins, self.period, streaming,
             bonded=bonded, start=self.start + 1, keep_series=False,
+            blocks=profile_blocks[0], block_samples=profile_blocks[1],
         )  # fmt: skip
         self.map = VelocityMap(self.lo, self.hi, dim, map_bin)
         self.tracer = bool(tracer)
@@ -315,6 +317,11 @@ class Recorder:
             "kT": sl.temperature,
             "stress": stress,
             "stress_total": total_stress(stress, self.random_stress),
+            **{
+                f"{k}_error": v
+                for k, v in sl.block_errors(self.random_stress).items()
+                if sl.blocks
+            },
             "map/centres": self.map.centres(),
             "map/shape": self.map.shape,
             "map/count": self.map.count,
@@ -340,6 +347,15 @@ class Recorder:
         "stress": "prof_stress",
         "n_samples": "prof_samples",
     }
+    #: the same for the block accumulators of the per-slab errors
+    _BLOCK_KEYS: ClassVar[dict[str, str]] = {
+        "b_n": "prof_block_samples",
+        "b_count": "prof_block_count",
+        "b_mass": "prof_block_mass",
+        "b_mom": "prof_block_mom",
+        "b_mv2": "prof_block_ke",
+        "b_stress": "prof_block_stress",
+    }
     _MAP_KEYS = ("count", "mass", "mom")
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -349,8 +365,9 @@ class Recorder:
                 -1, len(self.columns)
             ),
         }
+        keys = {**self._SLAB_KEYS, **self._BLOCK_KEYS}
         for k, v in self.slabs.state_dict().items():
-            d[f"meas/{self._SLAB_KEYS[k]}"] = v
+            d[f"meas/{keys[k]}"] = v
         for k in self._MAP_KEYS:
             d[f"meas/map_{k}"] = getattr(self.map, k)
         if self.shape is not None:
@@ -362,9 +379,10 @@ class Recorder:
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`."""
         self.rows = [list(r) for r in np.asarray(d["meas/rows"]).tolist()]
-        self.slabs.load_state_dict(
-            {k: d[f"meas/{name}"] for k, name in self._SLAB_KEYS.items()}
-        )
+        keys = dict(self._SLAB_KEYS)
+        if self.slabs.blocks:
+            keys.update(self._BLOCK_KEYS)
+        self.slabs.load_state_dict({k: d[f"meas/{name}"] for k, name in keys.items()})
         for k in self._MAP_KEYS:
             setattr(self.map, k, np.array(d[f"meas/map_{k}"], dtype=np.float64))
         if self.shape is not None:

@@ -113,7 +113,12 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
             "region_hi": exp.recorder.hi[: cfg.geometry.dim],
             "step": exp.step,
         }
-        write_profiles(run_dir / PROFILES_NAME, prof, attrs)
+        from ..io.outputs import profile_layout
+
+        dims, units, coords = profile_layout(
+            cfg.measurement.profile_axis, cfg.geometry.dim, list(PART_NAMES)
+        )
+        write_profiles(run_dir / PROFILES_NAME, prof, attrs, dims, units, coords)
     return payload
 
 

@@ -7,8 +7,12 @@ Layout of ``RUN_DIR``::
                            thread count, command line, start time, status
     results.json           every reported quantity: value, standard error, unit
     time_series.csv        one row per sample (step, time, kT, ...)
-    profiles.h5            binned profiles (HDF5; datasets with attributes)
-    trajectory.gsd         frames (GSD, HOOMD schema; OVITO opens it)
+    profiles.h5            slab profiles with per-slab standard errors (16
+                           blocks of the production samples), netCDF-4
+                           dimensions, coordinates and units:
+                           ``xarray.open_dataset(path, engine="h5netcdf")``
+    trajectory.gsd         frames (GSD, HOOMD schema; OVITO opens it, and
+                           colours by ``log/particles/region``)
     checkpoints/           exact-restart checkpoints (vrheo.io.checkpoint)
     report.html            self-contained report (vrheo.analysis.report)
 
@@ -128,13 +132,74 @@ def read_time_series(path: str | Path) -> dict[str, np.ndarray]:
     return {k: data[:, i] for i, k in enumerate(names)}
 
 
+#: the slab profiles' variables: their dimensions (``AXIS`` is the profile
+#: axis' name, x, y or z) and units (``D``: the dimension)
+PROFILE_DIMS: dict[str, tuple[str, ...]] = {
+    "bin_centres": ("AXIS",),
+    "bin_edges": ("edge",),
+    "number_density": ("AXIS",),
+    "mass_density": ("AXIS",),
+    "velocity": ("AXIS", "component"),
+    "kT": ("AXIS",),
+    "stress": ("AXIS", "part", "component", "component_j"),
+    "stress_total": ("AXIS", "component", "component_j"),
+    "target_velocity": ("AXIS", "component"),
+    "trouton_input": ("AXIS",),
+}
+PROFILE_UNITS = {
+    "bin_centres": "length",
+    "bin_edges": "length",
+    "number_density": "1/length^D",
+    "mass_density": "mass/length^D",
+    "velocity": "length/time",
+    "kT": "energy",
+    "stress": "STRESS",
+    "stress_total": "STRESS",
+    "target_velocity": "length/time",
+    "trouton_input": "1",
+}
+
+
+def profile_layout(
+    axis: str, dim: int, parts: list[str]
+) -> tuple[dict[str, tuple[str, ...]], dict[str, str], dict[str, tuple]]:
+    """``(dims, units, coords)`` of profiles.h5 for ``write_profiles``: every
+    variable and its ``_error`` get named dimensions and units; the
+    coordinates are the profile axis (the slab centres), ``edge``,
+    ``component`` and ``component_j`` (0, 1, 2 = x, y, z) and ``part``."""
+    stress = "force/length" if dim == 2 else "force/length^2"
+    dims, units = {}, {}
+    for name, d in PROFILE_DIMS.items():
+        d = tuple(axis if x == "AXIS" else x for x in d)
+        u = PROFILE_UNITS[name].replace("^D", f"^{dim}").replace("STRESS", stress)
+        for n in (name, f"{name}_error"):
+            dims[n], units[n] = d, u
+    coords = {
+        "component": (np.arange(3), "1", "x, y, z"),
+        "component_j": (np.arange(3), "1", "x, y, z"),
+        "part": (np.arange(len(parts)), "1", ", ".join(parts)),
+    }
+    return dims, units, coords
+
+
 def write_profiles(
-    path: str | Path, profiles: dict[str, np.ndarray], attrs: dict[str, Any]
+    path: str | Path,
+    profiles: dict[str, np.ndarray],
+    attrs: dict[str, Any],
+    dims: dict[str, tuple[str, ...]] | None = None,
+    units: dict[str, str] | None = None,
+    coords: dict[str, tuple] | None = None,
 ) -> None:
     """HDF5 file of binned profiles (h5py), written to a temp name then renamed.
 
     ``profiles`` maps dataset names (may contain ``/`` for groups) to arrays;
-    ``attrs`` go to the root (units, bin axis, sample counts).
+    ``attrs`` go to the root (bin axis, sample counts). With ``dims`` (name
+    -> dimension names), the datasets get netCDF-4 dimension scales, so that
+    ``xarray.open_dataset(path, engine="h5netcdf")`` reads named dimensions
+    and coordinates; ``units`` become each dataset's ``units`` attribute;
+    ``coords`` adds coordinate datasets ``name -> (values, units, labels)``.
+    A dimension without a coordinate gets the dataset of that name when it
+    exists (the profile axis: the slab centres).
     """
     import h5py
 
@@ -143,13 +208,43 @@ def write_profiles(
     with h5py.File(tmp, "w") as f:
         for k, v in attrs.items():
             f.attrs[k] = v if not isinstance(v, dict) else json.dumps(v)
+        scales = _coordinate_scales(f, profiles, dims or {}, coords or {})
         for name, arr in profiles.items():
-            f.create_dataset(name, data=np.asarray(arr))
+            if name in f:  # written as a coordinate already
+                continue
+            ds = f.create_dataset(name, data=np.asarray(arr))
+            if units and name in units:
+                ds.attrs["units"] = units[name]
+            for i, dim_name in enumerate((dims or {}).get(name, ())):
+                if dim_name in scales and i < ds.ndim:
+                    ds.dims[i].attach_scale(scales[dim_name])
         f.flush()
     _default_mode(tmp)
     with open(tmp, "rb+") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _coordinate_scales(f, profiles, dims, coords) -> dict[str, Any]:
+    """Create the dimension-scale datasets; ``{dimension name: dataset}``."""
+    scales: dict[str, Any] = {}
+    needed = {d for name in profiles for d in dims.get(name, ())}
+    for d in sorted(needed):
+        if d in coords:
+            values, unit, labels = coords[d]
+            ds = f.create_dataset(d, data=np.asarray(values))
+            ds.attrs["units"] = unit
+            ds.attrs["labels"] = labels
+        else:
+            source = next((n for n, dd in dims.items() if dd == (d,) and n in
+                           profiles and n.startswith("bin_")), None)  # fmt: skip
+            if source is None:
+                continue
+            ds = f.create_dataset(d, data=np.asarray(profiles[source]))
+            ds.attrs["units"] = "length"
+        ds.make_scale(d)
+        scales[d] = ds
+    return scales
 
 
 def read_profiles(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

@@ -46,6 +46,10 @@ class SlabProfile:
         start: first step sampled.
         keep_series: keep the per-sample slab-mean velocities
             (``velocity_series``; not part of :meth:`state_dict`).
+        blocks: also accumulate the sums in ``blocks`` consecutive blocks of
+            ``block_samples`` samples each (the last block takes the rest), for
+            the per-slab standard errors of :meth:`block_errors`; 0: none.
+        block_samples: samples per block.
     """
 
     category = "sampler"
@@ -61,6 +65,8 @@ class SlabProfile:
         bonded=None,
         start: int = 0,
         keep_series: bool = True,
+        blocks: int = 0,
+        block_samples: int = 1,
     ) -> None:
         if axis not in (0, 1, 2):
             raise ConfigError("axis", axis, "0, 1 or 2")
@@ -77,6 +83,10 @@ class SlabProfile:
         self.bonded = bonded
         self.start = int(start)
         self.keep_series = bool(keep_series)
+        if not (isinstance(blocks, int | np.integer) and blocks >= 0):
+            raise ConfigError("blocks", blocks, "an integer >= 0")
+        self.blocks = int(blocks)
+        self.block_samples = max(1, int(block_samples))
         self.grid: BinGrid | None = None
         self.n_samples = 0
 
@@ -95,6 +105,13 @@ class SlabProfile:
         self._mom = np.zeros((k, 3))
         self._mv2 = np.zeros(k)
         self._stress = np.zeros((k, N_PARTS, 3, 3))
+        B = self.blocks
+        self._b_n = np.zeros(B)
+        self._b_count = np.zeros((B, k))
+        self._b_mass = np.zeros((B, k))
+        self._b_mom = np.zeros((B, k, 3))
+        self._b_mv2 = np.zeros((B, k))
+        self._b_stress = np.zeros((B, k, N_PARTS, 3, 3))
         self._vel_series: list[np.ndarray] = []
         self.n_samples = 0
 
@@ -157,19 +174,33 @@ class SlabProfile:
             vp = (st.vel - vbar)[inside]
         else:  # raw second moment; the slab mean is removed in `temperature`
             vp = v
-        mv2 = (m[:, None] * vp[:, :D] ** 2).sum(axis=1)
-        self._mv2 += np.bincount(k, weights=mv2, minlength=nb)
-        if sums is not None:
-            self._stress += -sums / self.grid.bin_volume
+        mv2 = np.bincount(k, weights=(m[:, None] * vp[:, :D] ** 2).sum(axis=1),
+                          minlength=nb)  # fmt: skip
+        self._mv2 += mv2
+        stress = None if sums is None else -sums / self.grid.bin_volume
+        if stress is not None:
+            self._stress += stress
+        if self.blocks:
+            b = min(self.n_samples // self.block_samples, self.blocks - 1)
+            self._b_n[b] += 1
+            self._b_count[b] += cnt
+            self._b_mass[b] += ms
+            self._b_mom[b] += mom
+            self._b_mv2[b] += mv2
+            if stress is not None:
+                self._b_stress[b] += stress
         self.n_samples += 1
 
     _ARRAYS = ("_count", "_mass", "_mom", "_mv2", "_stress")
+    _BLOCK_ARRAYS = ("_b_n", "_b_count", "_b_mass", "_b_mom", "_b_mv2", "_b_stress")
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The accumulators (for checkpoints): ``count``, ``mass``, ``mom``,
-        ``mv2``, ``stress``, ``n_samples``."""
+        ``mv2``, ``stress``, ``n_samples`` and, with blocks, ``b_*``."""
         d = {k[1:]: getattr(self, k) for k in self._ARRAYS}
         d["n_samples"] = np.array(self.n_samples, dtype=np.int64)
+        if self.blocks:
+            d.update({k[1:]: getattr(self, k) for k in self._BLOCK_ARRAYS})
         return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
@@ -177,6 +208,38 @@ class SlabProfile:
         for k in self._ARRAYS:
             setattr(self, k, np.array(d[k[1:]], dtype=np.float64))
         self.n_samples = int(d["n_samples"])
+        if self.blocks:
+            for k in self._BLOCK_ARRAYS:
+                setattr(self, k, np.array(d[k[1:]], dtype=np.float64))
+
+    def block_errors(self, include_random: bool = False) -> dict[str, np.ndarray]:
+        """Per-slab standard errors from the block estimates (the standard
+        deviation of the non-empty blocks' values over the square root of
+        their number; nan with fewer than two): ``number_density``,
+        ``mass_density``, ``velocity``, ``kT`` and ``stress_total``."""
+        ok = self._b_n > 0
+        nb = int(ok.sum())
+        V = self.grid.bin_volume
+        n = self._b_n[ok]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mass = self._b_mass[ok]
+            vel = self._b_mom[ok] / mass[..., None]
+            mv2 = self._b_mv2[ok].copy()
+            if self.streaming is None:
+                v = vel[..., : self.dim]
+                mv2 -= mass * (v * v).sum(axis=-1)
+            est = {
+                "number_density": self._b_count[ok] / n[:, None] / V,
+                "mass_density": mass / n[:, None] / V,
+                "velocity": vel,
+                "kT": mv2 / (self.dim * self._b_count[ok]),
+                "stress_total": total_stress(
+                    self._b_stress[ok] / n[:, None, None, None, None], include_random
+                ),
+            }
+        if nb < 2:
+            return {k: np.full(v.shape[1:], np.nan) for k, v in est.items()}
+        return {k: v.std(axis=0, ddof=1) / np.sqrt(nb) for k, v in est.items()}
 
     def _check(self) -> None:
         if self.n_samples == 0:
