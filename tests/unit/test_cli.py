@@ -539,3 +539,57 @@ def test_profiles_open_in_xarray_with_dimensions_units_and_errors(tmp_path):
     res = json.loads((out / "results.json").read_text())["results"]
     slab = float(ds["stress_total_error"].values[:, 0, 1].mean()) / np.sqrt(4)
     assert 0.4 < slab / res["sigma_xy"]["error"] < 2.5
+
+
+# -- Ctrl-C: exit 130, and the folder continues -------------------------------------
+def _interrupt_when(proc, ready, timeout=120):
+    """SIGINT ``proc`` once ``ready()`` holds; its exit code and stderr."""
+    import signal
+    import time
+
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+def _start(args, cwd):
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "vrheo.cli.main", *args], cwd=cwd, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def test_ctrl_c_exits_130_and_the_run_resumes(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=3000, ckpt=100, traj=0))
+    out = tmp_path / "run"
+    proc = _start(["run", str(f), "--out", str(out)], tmp_path)
+    code, err = _interrupt_when(proc, lambda: any((out / "checkpoints").glob("*.npz")))
+    assert code == 130, err
+    assert "vrheo resume" in err
+    r = vrheo("resume", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["status"] == "finished" and man["resumed_at_steps"][0] > 0
+
+
+def test_ctrl_c_exits_130_during_a_sweep_and_it_continues(tmp_path):
+    f = write(tmp_path, SMALL.format(steps=3000, ckpt=100, traj=0)
+              + '[sweep]\n"fluid.eta" = [2.0]\n', "sweep.toml")  # fmt: skip
+    out = tmp_path / "sw"
+    proc = _start(["sweep", str(f), "--out", str(out), "--workers", "1"], tmp_path)
+    code, err = _interrupt_when(
+        proc, lambda: any((out / "members").glob("*/checkpoints/*.npz"))
+    )
+    assert code == 130, err
+    assert "to continue" in err
+    r = vrheo("sweep", str(f), "--out", str(out), "--workers", "1", cwd=tmp_path,
+              timeout=170)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((out / "sweep_results.json").read_text())
+    assert summary["table"][0]["status"] == "finished"
+    man = json.loads((out / "members" / "eta=2_r0" / "manifest.json").read_text())
+    assert man["resumed_at_steps"]  # continued from its checkpoint

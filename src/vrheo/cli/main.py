@@ -462,6 +462,12 @@ def cmd_sweep(args) -> int:
     except (RunFolderError, ConfigError) as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _err(
+            f"interrupted; run the same `vrheo sweep {args.file} --out {out}` to "
+            "continue (finished members are kept, the others resume)"
+        )
+        return EXIT_INTERRUPTED
     failed = [r for r in summary["table"] if r.get("status") != "finished"]
     qty = summary.get("main_quantity")
     for r in summary["table"]:
