@@ -13,8 +13,10 @@ reference shear rate 4; one thread), timed interleaved in one run:
   the discard, the window statistics and the velocity-map fit) against the
   same cell's own ``Simulation.run(n)`` with the same operations; each round
   times both once, the minimum over rounds is kept;
-* **pool per-call overhead**: a ``CellPool`` of one worker (Dask task, a
-  checkpoint and a response file written per call) against in-process calls;
+* **pool per-call overhead**: a ``CellPool`` of one worker: the wall time of
+  its calls against the cells' own time inside them (the Dask round trip,
+  the checkpoint and the response file of each call), and the cells' time
+  in the worker against the same calls in this process;
 * **parallel efficiency**: 4 cells x 3 calls of 1000 steps on pools of 1 and
   2 workers, ``E = T_1 / (2 T_2)``.
 
@@ -83,8 +85,11 @@ def call_overhead(rounds: int, sizes: tuple[int, ...]) -> dict:
     return out
 
 
-def pool_time(n_workers: int, n_cells: int, calls: int, steps: int) -> float:
-    """Wall time of ``calls`` rounds of ``advance_all`` on a fresh pool."""
+def pool_time(
+    n_workers: int, n_cells: int, calls: int, steps: int
+) -> tuple[float, float]:
+    """Wall time of ``calls`` rounds of ``advance_all`` on a fresh pool, and
+    the cells' own time inside it (the sum of the responses' ``wall_s``)."""
     from vrheo.coupling import CellPool
 
     base = make_cell()
@@ -93,9 +98,11 @@ def pool_time(n_workers: int, n_cells: int, calls: int, steps: int) -> float:
         pool.add_warm([f"c{i}" for i in range(n_cells)], base, seed=10)
         pool.advance_all([SHEAR] * n_cells, 10 * base.dt)  # workers warm
         t0 = time.perf_counter()
+        inside = 0.0
         for _ in range(calls):
-            pool.advance_all([SHEAR] * n_cells, steps * base.dt)
-        return time.perf_counter() - t0
+            rs = pool.advance_all([SHEAR] * n_cells, steps * base.dt)
+            inside += sum(r.wall_s for r in rs)
+        return time.perf_counter() - t0, inside
 
 
 def inprocess_time(n_cells: int, calls: int, steps: int) -> float:
@@ -124,14 +131,21 @@ def main() -> None:
         "calls": call_overhead(args.rounds, (100, 1000, 5000)),
     }
     t_in = inprocess_time(2, 3, 1000)
-    t_p1 = pool_time(1, 2, 3, 1000)
-    out["pool_call_overhead"] = {"inprocess_s": t_in, "pool_1_worker_s": t_p1,
-                                 "overhead": t_p1 / t_in - 1.0}  # fmt: skip
-    print(
-        f"pool of 1 worker against in-process calls: {100 * (t_p1 / t_in - 1):+.1f} %"
-    )
-    t1 = pool_time(1, 4, 3, 1000)
-    t2 = pool_time(2, 4, 3, 1000)
+    t_p1, inside = pool_time(1, 2, 3, 1000)
+    out["pool_call_overhead"] = {
+        "inprocess_s": t_in,
+        "pool_1_worker_s": t_p1,
+        "cells_inside_pool_s": inside,
+        # Dask round trip, checkpoint and response files per call
+        "layer_overhead": t_p1 / inside - 1.0,
+        # the same calls in the worker process against this process
+        "worker_against_inprocess": inside / t_in - 1.0,
+    }
+    print(f"pool layer (Dask, checkpoint, response) per call of 1000 steps: "
+          f"{100 * (t_p1 / inside - 1):+.2f} %; the cells in the worker against "
+          f"in-process: {100 * (inside / t_in - 1):+.1f} %")  # fmt: skip
+    t1, _ = pool_time(1, 4, 3, 1000)
+    t2, _ = pool_time(2, 4, 3, 1000)
     eff = t1 / (2 * t2)
     out["parallel"] = {"cells": 4, "calls": 3, "steps": 1000, "one_worker_s": t1,
                        "two_workers_s": t2, "efficiency": eff}  # fmt: skip

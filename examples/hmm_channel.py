@@ -64,7 +64,9 @@ def plot(run: dict, ana: dict, path: Path) -> None:
     nu = ana["eta"] / run["rho"]
     fig, ax = plt.subplots(figsize=(6, 4))
     t = hist["time"]
-    picks = np.unique(np.linspace(0, len(t) - 1, 6).round().astype(int))
+    # times spread over the start-up (log-spaced) and the last one
+    want = np.r_[np.geomspace(max(t[0], t[-1] / 64), t[-1] / 2, 5), t[-1]]
+    picks = np.unique([int(np.argmin(np.abs(t - w))) for w in want])
     y = np.linspace(0, spec["H"], 200)
     for k, c in zip(
         picks, plt.cm.viridis(np.linspace(0, 0.9, len(picks))), strict=True
@@ -92,9 +94,18 @@ def main(argv: list[str] | None = None) -> int:
         "--table", type=float, default=None, help="a NewtonianTable of this tolerance"
     )
     ap.add_argument("--out", default="hmm_channel_out")
+    ap.add_argument("--replot", action="store_true", help="redraw OUT's figure")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.replot:
+        rec = json.loads((out / "hmm_channel.json").read_text())
+        run = {**rec, "history": {k: np.asarray(v) for k, v in rec["history"].items()}}
+        run["nodes"] = np.asarray(rec["nodes"])
+        ana = {k: np.asarray(v) if isinstance(v, list) else v
+               for k, v in rec["analysis"].items()}  # fmt: skip
+        plot(run, ana, out / "hmm_channel.png")
+        return 0
     spec = spec_for(args.quick, args.table)
     run = run_channel_hmm(
         make_cell(), spec,
