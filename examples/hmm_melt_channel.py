@@ -16,6 +16,8 @@ shear rate about 3), from rest.
     python examples/hmm_melt_channel.py --part hmm --out OUT      # ~45 min, one core
     python examples/hmm_melt_channel.py --part direct --out OUT   # ~4 min per replica
     python examples/hmm_melt_channel.py --part compare --out OUT  # the table and figure
+    python examples/hmm_melt_channel.py --part cell-check --out OUT  # ~5 min: the
+        # cell's viscosity at rate 3 with the whole core and 1h inside its edges
     python examples/hmm_melt_channel.py --quick --out OUT         # all, ~1 minute
 """
 
@@ -73,6 +75,34 @@ def part_hmm(out: Path, quick: bool) -> None:
     for k in ("nodes", "faces"):
         rec[k] = np.asarray(run[k]).tolist()
     (out / "hmm.json").write_text(json.dumps(rec, default=float))
+
+
+def part_cell_check(out: Path, quick: bool) -> None:
+    """One melt cell in steady shear at rate 3, whole core against a core
+    measured 1h inside its edges (measurement.core_margin = 0.8): the
+    chains near the shell, deformed by its velocity resets, against the
+    rest (compare Lees-Edwards, 6.08 +- 0.09 at this rate)."""
+    import warnings
+
+    rows = []
+    for margin in (0.0, 0.8):
+        cell = MicroCell.from_parts(
+            fluid=FLUID,
+            geometry={"dim": 2, "l": [4.8], "l_bc": 1.6, "l_0": 1.6, "dx": 0.2},
+            flow={"preset": "simple_shear", "gamma_dot": 4.0, "N_u": 10},
+            run={"seed": 21, "threads": 1, "dt": DT},
+            measurement={"sample_every": 5, "bins": 1, "core_margin": margin},
+        )
+        L = np.array([[0.0, 3.0], [0.0, 0.0]])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cell.advance(L, 0.05 if quick else 1.0)
+            r = cell.advance(L, 0.1 if quick else 8.0)
+        eta, err = r.stress[0, 1] / 3.0, r.stress_error[0, 1] / 3.0
+        rows.append({"core_margin": margin, "eta": float(eta), "error": float(err),
+                     "n_eff": float(r.n_eff)})  # fmt: skip
+        print(rows[-1])
+    (out / "cell_check.json").write_text(json.dumps(rows, indent=1))
 
 
 def part_direct(out: Path, quick: bool, replicas: int) -> None:
@@ -217,7 +247,9 @@ def plot(res: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--part", choices=("hmm", "direct", "compare"), default=None)
+    ap.add_argument(
+        "--part", choices=("hmm", "direct", "compare", "cell-check"), default=None
+    )
     ap.add_argument("--quick", action="store_true", help="all parts, ~1 minute")
     ap.add_argument("--replicas", type=int, default=4)
     ap.add_argument("--out", default="hmm_melt_out")
@@ -228,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     for p in parts:
         if p == "hmm":
             part_hmm(out, args.quick)
+        elif p == "cell-check":
+            part_cell_check(out, args.quick)
         elif p == "direct":
             part_direct(out, args.quick, 2 if args.quick else args.replicas)
         else:
