@@ -530,45 +530,8 @@ def cmd_keys(args: argparse.Namespace) -> int:
 
 
 # -- entry point ------------------------------------------
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser."""
-    from .. import __version__
-
-    p = argparse.ArgumentParser(
-        prog="vrheo", description="vrheo, a virtual rheometer (SDPD)."
-    )
-    p.add_argument("--version", action="version", version=f"vrheo {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
-
-    c = sub.add_parser("check", help="validate a file, print derived quantities")
-    c.add_argument("file")
-    c.add_argument("--steps", type=int, default=None, help="override run.steps")
-    c.add_argument("--sweep", action="store_true", help="check a sweep file")
-    c.set_defaults(fn=cmd_check)
-
-    r = sub.add_parser("run", help="run an experiment file")
-    r.add_argument("file")
-    r.add_argument("--out", default=None, help="run folder (default runs/<name>)")
-    r.add_argument(
-        "--steps",
-        type=int,
-        default=None,
-        help="override run.steps (a trial run: if the equilibration "
-        "is not shorter, it becomes steps // 2)",
-    )
-    r.add_argument(
-        "--overwrite", action="store_true", help="replace an existing run folder"
-    )
-    r.set_defaults(fn=cmd_run)
-
-    s = sub.add_parser("resume", help="continue a run from its last checkpoint")
-    s.add_argument("run_dir")
-    s.set_defaults(fn=cmd_resume)
-
-    t = sub.add_parser("report", help="rebuild report.html of a run folder")
-    t.add_argument("run_dir")
-    t.set_defaults(fn=cmd_report)
-
+def _add_sweep_parser(sub) -> None:
+    """The ``sweep`` subcommand and its options."""
     w = sub.add_parser("sweep", help="run a sweep of experiments on Dask")
     w.add_argument("file")
     w.add_argument("--out", default=None, help="sweep folder (default runs/<name>)")
@@ -611,6 +574,48 @@ def build_parser() -> argparse.ArgumentParser:
         help="print the batch job script and exit (nothing is submitted)",
     )
     w.set_defaults(fn=cmd_sweep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser."""
+    from .. import __version__
+
+    p = argparse.ArgumentParser(
+        prog="vrheo", description="vrheo, a virtual rheometer (SDPD)."
+    )
+    p.add_argument("--version", action="version", version=f"vrheo {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("check", help="validate a file, print derived quantities")
+    c.add_argument("file")
+    c.add_argument("--steps", type=int, default=None, help="override run.steps")
+    c.add_argument("--sweep", action="store_true", help="check a sweep file")
+    c.set_defaults(fn=cmd_check)
+
+    r = sub.add_parser("run", help="run an experiment file")
+    r.add_argument("file")
+    r.add_argument("--out", default=None, help="run folder (default runs/<name>)")
+    r.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="override run.steps (a trial run: if the equilibration "
+        "is not shorter, it becomes steps // 2)",
+    )
+    r.add_argument(
+        "--overwrite", action="store_true", help="replace an existing run folder"
+    )
+    r.set_defaults(fn=cmd_run)
+
+    s = sub.add_parser("resume", help="continue a run from its last checkpoint")
+    s.add_argument("run_dir")
+    s.set_defaults(fn=cmd_resume)
+
+    t = sub.add_parser("report", help="rebuild report.html of a run folder")
+    t.add_argument("run_dir")
+    t.set_defaults(fn=cmd_report)
+
+    _add_sweep_parser(sub)
     k = sub.add_parser("calibrate", help="velocity-decay and l_bc checks")
     k.add_argument("file")
     k.add_argument("--decay-steps", type=int, default=200)
