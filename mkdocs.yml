@@ -1,6 +1,5 @@
 site_name: vrheo
 site_description: "A virtual rheometer: SDPD with arbitrary-flow boundary conditions"
-repo_url: https://github.com/vrheo/vrheo
 docs_dir: docs
 site_dir: site
 strict: true

@@ -161,6 +161,8 @@ def test_run_writes_the_run_folder_and_report(tmp_path):
     man = json.loads((out / "manifest.json").read_text())
     assert man["seed"] == 3 and man["threads"] == 1 and man["status"] == "finished"
     assert man["vrheo_version"]
+    deps = man["dependency_versions"]
+    assert all(deps[k] for k in ("scipy", "pymbar", "pydantic", "gsd", "numba"))
     res = json.loads((out / "results.json").read_text())
     kT = res["results"]["kT"]
     assert 0.7 < kT["value"] < 1.2 and kT["error"] > 0

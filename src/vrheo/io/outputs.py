@@ -63,6 +63,24 @@ def git_hash(path: str | Path | None = None) -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
+#: the packages whose versions a run's manifest records
+RECORDED_PACKAGES = ("numpy", "numba", "scipy", "pymbar", "pydantic", "gsd", "h5py",
+                     "dask", "pandas", "matplotlib")  # fmt: skip
+
+
+def dependency_versions() -> dict[str, str | None]:
+    """Installed versions of :data:`RECORDED_PACKAGES` (None: not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out: dict[str, str | None] = {}
+    for name in RECORDED_PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def provenance(seed: int, threads: int) -> dict[str, Any]:
     """Versions, git hash, thread count, host and command line of this process."""
     import numba
@@ -76,6 +94,8 @@ def provenance(seed: int, threads: int) -> dict[str, Any]:
         "threads": int(threads),
         "numba_version": numba.__version__,
         "numpy_version": np.__version__,
+        # every dependency whose version can change a number or a file
+        "dependency_versions": dependency_versions(),
         "python_version": platform.python_version(),
         "platform": platform.platform(),
         "command": sys.argv,
