@@ -46,3 +46,14 @@ def rng() -> np.random.Generator:
 def fluid_sim_factory():
     """Factory of small paper-fluid simulations."""
     return make_fluid_sim
+
+
+@pytest.fixture(autouse=True)
+def _all_numba_threads():
+    """Every test starts with all Numba threads: an experiment or a micro
+    cell with ``run.threads = 1`` sets the process's thread count, and a
+    later test that builds a Simulation directly would run on one thread."""
+    import numba
+
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    yield

@@ -545,13 +545,15 @@ def test_profiles_open_in_xarray_with_dimensions_units_and_errors(tmp_path):
 
 # -- Ctrl-C: exit 130, and the folder continues -------------------------------------
 def _interrupt_when(proc, ready, timeout=120):
-    """SIGINT ``proc`` once ``ready()`` holds; its exit code and stderr."""
+    """SIGINT ``proc`` once ``ready()`` holds (and half a second more, so the
+    signal lands in the stepping loop); its exit code and stderr."""
     import signal
     import time
 
     deadline = time.time() + timeout
     while time.time() < deadline and proc.poll() is None and not ready():
         time.sleep(0.2)
+    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     return proc.returncode, err
@@ -566,7 +568,8 @@ def _start(args, cwd):
 
 
 def test_ctrl_c_exits_130_and_the_run_resumes(tmp_path):
-    f = write(tmp_path, SMALL.format(steps=3000, ckpt=100, traj=0))
+    # long enough that the signal comes while it runs (the rest is resumed)
+    f = write(tmp_path, SMALL.format(steps=12000, ckpt=100, traj=0))
     out = tmp_path / "run"
     proc = _start(["run", str(f), "--out", str(out)], tmp_path)
     code, err = _interrupt_when(proc, lambda: any((out / "checkpoints").glob("*.npz")))
@@ -579,7 +582,7 @@ def test_ctrl_c_exits_130_and_the_run_resumes(tmp_path):
 
 
 def test_ctrl_c_exits_130_during_a_sweep_and_it_continues(tmp_path):
-    f = write(tmp_path, SMALL.format(steps=3000, ckpt=100, traj=0)
+    f = write(tmp_path, SMALL.format(steps=12000, ckpt=100, traj=0)
               + '[sweep]\n"fluid.eta" = [2.0]\n', "sweep.toml")  # fmt: skip
     out = tmp_path / "sw"
     proc = _start(["sweep", str(f), "--out", str(out), "--workers", "1"], tmp_path)
