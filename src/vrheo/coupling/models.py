@@ -101,8 +101,18 @@ def _finish(model, names, popt, pcov, resid_rel, chi2, dof, data) -> Fit:
 
 
 # -- generalized Newtonian ------------------------------------------------------
+class _ViscosityModel:
+    """``shear_stress = viscosity(rate) rate`` for models with ``viscosity``."""
+
+    def viscosity(self, rate: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def shear_stress(self, rate: np.ndarray) -> np.ndarray:
+        return self.viscosity(rate) * np.asarray(rate, dtype=np.float64)
+
+
 @dataclass
-class CarreauYasuda:
+class CarreauYasuda(_ViscosityModel):
     """Carreau-Yasuda viscosity (module docstring)."""
 
     eta_0: float
@@ -117,12 +127,9 @@ class CarreauYasuda:
             (self.n - 1) / self.a
         )
 
-    def shear_stress(self, rate: np.ndarray) -> np.ndarray:
-        return self.viscosity(rate) * np.asarray(rate, dtype=np.float64)
-
 
 @dataclass
-class Cross:
+class Cross(_ViscosityModel):
     """Cross viscosity (module docstring)."""
 
     eta_0: float
@@ -133,9 +140,6 @@ class Cross:
     def viscosity(self, rate: np.ndarray) -> np.ndarray:
         x = np.abs(np.asarray(rate, dtype=np.float64)) * self.lam
         return self.eta_inf + (self.eta_0 - self.eta_inf) / (1 + x**self.m)
-
-    def shear_stress(self, rate: np.ndarray) -> np.ndarray:
-        return self.viscosity(rate) * np.asarray(rate, dtype=np.float64)
 
 
 _GNF = {
@@ -279,7 +283,7 @@ def fit_maxwell(
 
 # -- Giesekus -------------------------------------------------------------------
 @dataclass
-class Giesekus:
+class Giesekus(_ViscosityModel):
     """The Giesekus model with a Newtonian solvent (module docstring)."""
 
     eta_p: float
@@ -296,9 +300,6 @@ class Giesekus:
             chi = np.sqrt(np.where(q > 0, (np.sqrt(1 + 2 * q) - 1) / q, 1.0))
         f = (1 - chi) / (1 + (1 - 2 * a) * chi)
         return self.eta_s + self.eta_p * (1 - f) ** 2 / (1 + (1 - 2 * a) * f)
-
-    def shear_stress(self, rate: np.ndarray) -> np.ndarray:
-        return self.viscosity(rate) * np.asarray(rate, dtype=np.float64)
 
     def diagonal_stress(self, rates: np.ndarray) -> np.ndarray:
         """Polymer stress ``tau_ii`` of a steady diagonal flow ``L_ii =

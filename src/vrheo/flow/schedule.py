@@ -25,23 +25,16 @@ waiting for momentum to diffuse in from the shell.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ConfigError
 from .fields import VelocityField
-from .protocol import add_linear_drive
+from .protocol import Clock, _zero, add_linear_drive
 
 if TYPE_CHECKING:
     from ..operations import SimulationView
-
-Clock = Callable[[], float]
-
-
-def _zero() -> float:
-    return 0.0
 
 
 def as_gradient(L: object, dim: int, key: str = "L") -> np.ndarray:

@@ -12,7 +12,6 @@ velocities drawn as for a lattice.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -90,6 +89,4 @@ def check_initial_state(cfg: ExperimentConfig) -> list[Problem]:
         return [Problem(KEY, r.initial_state, "finite positions of >= 1 particle")]
     if fr.vel is not None and not np.all(np.isfinite(fr.vel)):
         return [Problem(KEY, r.initial_state, "finite velocities")]
-    if not math.isfinite(fr.pos.shape[0] / np.prod(want[:D])):
-        return [Problem(KEY, r.initial_state, "a box of finite volume")]
     return []
