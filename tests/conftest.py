@@ -53,7 +53,15 @@ def _all_numba_threads():
     """Every test starts with all Numba threads: an experiment or a micro
     cell with ``run.threads = 1`` sets the process's thread count, and a
     later test that builds a Simulation directly would run on one thread."""
+    import os
+
     import numba
 
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    before = os.environ.get("NUMBA_NUM_THREADS")
     yield
+    # Numba re-reads NUMBA_NUM_THREADS at every compilation and raises once its
+    # threads run; code that changes it in this process breaks every later test
+    assert os.environ.get("NUMBA_NUM_THREADS") == before, (
+        "the test changed NUMBA_NUM_THREADS in the test process"
+    )

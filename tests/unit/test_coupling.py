@@ -209,12 +209,11 @@ def test_startup_series_starts_at_rest_and_ends_at_the_parabola():
 # -- the pool ------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def dask_client():
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-    cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    from vrheo.experiment.sweep import local_cluster
+
+    cluster = local_cluster(2)
     client = Client(cluster)
     yield client
     client.close()
@@ -436,3 +435,15 @@ def test_direct_reverse_poiseuille_run_starts_moving_along_the_force():
     assert d["u"].shape == (len(d["time"]), 4) and d["particles"] == 10 * 20
     assert d["u"][-1].mean() > d["u"][0].mean() > 0  # accelerating along +x
     assert np.allclose(d["centres"], [0.25, 0.75, 1.25, 1.75])
+
+
+def test_local_workers_get_one_numba_thread(dask_client):
+    """Each local worker runs one Numba thread; this process's environment is
+    untouched (the autouse fixture in conftest.py checks that)."""
+
+    def worker_threads():
+        import numba
+
+        return numba.config.NUMBA_NUM_THREADS
+
+    assert set(dask_client.run(worker_threads).values()) == {1}

@@ -239,13 +239,11 @@ class CellPool:
 
 def _start_client(scheduler: str | None, n_workers: int | None) -> tuple[Any, Any]:
     """A client of ``scheduler``, or of a new local cluster (and the cluster)."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from ..experiment.sweep import local_cluster
 
     if scheduler is not None:
         return Client(scheduler), None
-    n = n_workers or os.cpu_count() or 1
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-    cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    cluster = local_cluster(n_workers or os.cpu_count() or 1)
     return Client(cluster), cluster

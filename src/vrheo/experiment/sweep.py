@@ -356,6 +356,26 @@ BATCH_DEFAULTS: dict[str, Any] = {
 }
 
 
+#: environment of every local Dask worker: one Numba thread per worker, so
+#: that n workers use n cores. Given to the workers, never set in this
+#: process: Numba refuses a changed NUMBA_NUM_THREADS once its threads run.
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
+
+
+def local_cluster(n_workers: int) -> Any:
+    """A local Dask cluster of ``n_workers`` single-threaded worker
+    processes (each with :data:`WORKER_ENV`)."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        env=dict(WORKER_ENV),
+    )
+
+
 def batch_cluster(system: str, options: dict[str, Any] | None = None) -> Any:
     """A dask-jobqueue cluster (``SLURMCluster``, ``PBSCluster``) with
     :data:`BATCH_DEFAULTS` updated by ``options``; not yet scaled.
@@ -367,14 +387,7 @@ def batch_cluster(system: str, options: dict[str, Any] | None = None) -> Any:
     if system not in BATCH_SYSTEMS:
         raise ConfigError("--batch", system, " or ".join(BATCH_SYSTEMS))
     if system == "local":
-        import os
-
-        from dask.distributed import LocalCluster
-
-        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-        return LocalCluster(
-            n_workers=0, threads_per_worker=1, processes=True, dashboard_address=None
-        )
+        return local_cluster(0)
     try:
         import dask_jobqueue
     except ImportError:
@@ -402,7 +415,7 @@ def _run_on_dask(
     their rows by member name, as they finish."""
     import os
 
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     cluster = None
     if batch is not None:
@@ -414,10 +427,7 @@ def _run_on_dask(
     elif scheduler is None:
         n = n_workers or os.cpu_count() or 1
         n = max(1, min(n, len(tasks)))
-        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-        cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-        )
+        cluster = local_cluster(n)
         client = Client(cluster)
         log(f"local Dask cluster: {n} worker(s)")
     else:
