@@ -80,6 +80,12 @@ BAD = {
         '[protocol]\nkind = "startup"\nomega = 2.0\n[run]\nsteps = 10\n',
         "protocol.omega",
     ),
+    "overflowing_density": (GOOD_GEOM + "[fluid]\nrho0 = 1e308\n", "fluid.rho0"),
+    "overflowing_sound_speed": (GOOD_GEOM + "[fluid]\nc = 1e308\n", "fluid.c"),
+    "overflowing_box_edge": (
+        "[geometry]\ndim = 2\nl = 1e308\ndx = 0.2\n[run]\nsteps = 10\n",
+        "geometry.l",
+    ),
     "field_wrong_shape": (
         "[geometry]\ndim = 2\nl = 3.2\ndx = 0.2\nl_bc = 1.6\n"
         '[flow]\nfield_file = "field.npy"\n[run]\nsteps = 10\n',
@@ -598,3 +604,19 @@ def test_ctrl_c_exits_130_during_a_sweep_and_it_continues(tmp_path):
     assert summary["table"][0]["status"] == "finished"
     man = json.loads((out / "members" / "eta=2_r0" / "manifest.json").read_text())
     assert man["resumed_at_steps"]  # continued from its checkpoint
+
+
+def test_quiet_and_verbose(tmp_path):
+    """--quiet prints nothing but warnings and errors; --verbose adds the
+    derived quantities and a line per checkpoint; both before or after the
+    subcommand."""
+    f = write(tmp_path, SMALL.format(steps=100, ckpt=50, traj=0))
+    assert vrheo("check", str(f), "--quiet", cwd=tmp_path).stdout == ""
+    quiet = vrheo("run", str(f), "--out", str(tmp_path / "q"), "-q", cwd=tmp_path)
+    assert quiet.returncode == 0, quiet.stderr
+    assert quiet.stdout == ""
+    loud = vrheo("--verbose", "run", str(f), "--out", str(tmp_path / "v"), cwd=tmp_path)
+    assert loud.returncode == 0, loud.stderr
+    assert "derived quantities of this run" in loud.stdout
+    assert "checkpoint at step 50" in loud.stdout
+    assert "run folder:" in loud.stdout and "performance:" in loud.stdout

@@ -30,24 +30,18 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from .console import debug as _debug
+from .console import err as _err
+from .console import fmt as _fmt
+from .console import out as _out
+from .console import progress as _progress
+from .console import setup_logging
+from .console import warn as _warn
+
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-
-
-def _err(msg: str) -> None:
-    print(f"error: {msg}", file=sys.stderr)
-
-
-def _warn(msg: str) -> None:
-    print(f"warning: {msg}", file=sys.stderr)
-
-
-def _fmt(value: float, error: float | None) -> str:
-    from ..analysis.report import format_value
-
-    return format_value(value, error)
 
 
 # -- loading ------------------------------------------
@@ -79,95 +73,12 @@ def _load(path: str, steps: int | None = None):
     return cfg
 
 
-# -- progress display ------------------------------------------
-class _PlainProgress:
-    """One line per ~10 % of the run (for logs and pipes: no bar)."""
-
-    def __init__(self, label: str) -> None:
-        self.label = label
-        self.next_fraction = 0.1
-
-    def __call__(self, p) -> None:
-        frac = p.step / max(p.end, 1)
-        if frac + 1e-12 < self.next_fraction and p.step < p.end:
-            return
-        while self.next_fraction <= frac + 1e-12:
-            self.next_fraction += 0.1
-        print(_progress_text(p, self.label), flush=True)
-
-    def close(self) -> None:
-        """Nothing to close."""
-
-
-def _progress_text(p, label: str = "") -> str:
-    eta = p.remaining_s
-    eta_txt = f"{eta:.0f} s" if math.isfinite(eta) else "?"
-    est = ""
-    if p.estimate is not None:
-        name, v, e = p.estimate
-        est = f"  {name} = {_fmt(v, e)}"
-    return (
-        f"{label}step {p.step}/{p.end} ({100 * p.step / max(p.end, 1):.0f}%)  "
-        f"{p.steps_per_s:.3g} steps/s  ETA {eta_txt}{est}"
-    )
-
-
-class _RichProgress:
-    """A rich progress bar (interactive terminals)."""
-
-    def __init__(self, label: str) -> None:
-        from rich.progress import (
-            BarColumn,
-            Progress,
-            TextColumn,
-            TimeRemainingColumn,
-        )
-
-        self.bar = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total} steps"),
-            TextColumn("{task.fields[rate]}"),
-            TimeRemainingColumn(),
-            TextColumn("{task.fields[estimate]}"),
-        )
-        self.task: Any = None  # rich's TaskID once the bar has a task
-        self.label = label
-        self.bar.start()
-
-    def __call__(self, p) -> None:
-        est = ""
-        if p.estimate is not None:
-            name, v, e = p.estimate
-            est = f"{name} = {_fmt(v, e)}"
-        rate = f"{p.steps_per_s:.3g} steps/s"
-        if self.task is None:
-            self.task = self.bar.add_task(
-                self.label, total=p.end, completed=p.step, rate=rate, estimate=est
-            )
-        else:
-            self.bar.update(self.task, completed=p.step, rate=rate, estimate=est)
-
-    def close(self) -> None:
-        """Stop the live display."""
-        self.bar.stop()
-
-
-def _progress(label: str):
-    if sys.stdout.isatty():
-        try:
-            return _RichProgress(label)
-        except ImportError:
-            pass
-    return _PlainProgress(label)
-
-
 # -- printing results ------------------------------------------
 def _print_results(payload: dict, run_dir: Path | None = None) -> None:
     res = payload.get("results", {})
     main = payload.get("main_quantity")
     if run_dir is not None:
-        print(f"run folder: {run_dir}")
+        _out(f"run folder: {run_dir}")
     for k, v in res.items():
         star = "  <- main" if k == main else ""
         phys = ""
@@ -178,60 +89,60 @@ def _print_results(payload: dict, run_dir: Path | None = None) -> None:
         n_eff = v.get("n_eff")
         if n_eff is not None and math.isfinite(n_eff) and n_eff < 20:
             few = f"  (only {n_eff:.0f} independent samples: error unreliable)"
-        print(
+        _out(
             f"  {k:<14} = {_fmt(v['value'], v['error'])} {v.get('unit', '')}"
             f"{phys}{star}{few}"
         )
     perf = payload.get("performance", {})
     if perf:
-        print(
+        _out(
             f"  performance: {perf['steps_per_s']:.0f} steps/s, "
             f"{perf['particle_steps_per_s']:.3g} particle-steps/s on "
             f"{perf['threads']} thread(s)"
         )
 
 
-def _print_chains(c: dict) -> None:
+def _print_chains(c: dict, show=_out) -> None:
     kind = "melt" if c["phi_p"] == 1.0 else f"solution, phi_p = {c['phi_p']:g}"
-    print(
+    show(
         f"  chains             = {c['n_chains']} x N = {c['N']} beads ({kind}): "
         f"{c['n_chain_beads']} chain beads (type chain), {c['n_solvent']} "
         f"solvent, {c['n_bonds']} FENE bonds"
     )
-    print(f"  FENE               k = {c['k']:.4g}   lambda_max = {c['lambda_max']:.4g}")
+    show(f"  FENE               k = {c['k']:.4g}   lambda_max = {c['lambda_max']:.4g}")
 
 
-def _print_derived(cfg, d) -> None:
-    print(f"experiment: {cfg.name}   ({d.dim}D)")
-    print(f"  kernel support h   = {d.h:g}   dx = {d.dx:g}   h/dx = {d.h / d.dx:g}")
-    print(f"  particle mass m    = {d.mass:.6g}")
-    print(
+def _print_derived(cfg, d, show=_out) -> None:
+    show(f"experiment: {cfg.name}   ({d.dim}D)")
+    show(f"  kernel support h   = {d.h:g}   dx = {d.dx:g}   h/dx = {d.h / d.dx:g}")
+    show(f"  particle mass m    = {d.mass:.6g}")
+    show(
         "  box                = "
         + " x ".join(f"{x:g}" for x in d.box_lengths)
         + "   core = "
         + " x ".join(f"{x:g}" for x in d.core_lengths)
     )
-    print(f"  particles N        = {d.n_particles}")
+    show(f"  particles N        = {d.n_particles}")
     if d.chains is not None:
-        _print_chains(d.chains)
+        _print_chains(d.chains, show)
     if d.region_counts is not None:
         c = d.region_counts
-        print(
+        show(
             f"  N_core / N_bc / N_0 = {c['N_core']} / {c['N_bc']} / {c['N_0']}   "
             f"overhead N_0/N_core = {c['buffer_overhead']:.3g}, "
             f"(N_bc+N_0)/N_core = {c['total_overhead']:.3g}"
         )
-    print(
+    show(
         f"  dt                 = {d.dt:.4g}   (recommended <= {d.dt_recommended:.4g}, "
         f"stability limit {d.dt_stability:.4g})"
     )
-    print(
+    show(
         f"  steps              = {d.n_steps}   simulated time = {d.simulated_time:.4g}"
     )
     if any(any(r) for r in d.gradient):
-        print(f"  velocity gradient L = {d.gradient}")
+        show(f"  velocity gradient L = {d.gradient}")
     pe = f"{d.Pe:.4g}" if math.isfinite(d.Pe) else "inf (kT = 0)"
-    print(f"  U = {d.U:.4g}   Re = {d.Re:.4g}   Ma = {d.Ma:.4g}   Pe = {pe}")
+    show(f"  U = {d.U:.4g}   Re = {d.Re:.4g}   Ma = {d.Ma:.4g}   Pe = {pe}")
     if cfg.protocol.kind != "steady" or cfg.protocol.drive != "boundary":
         from ..io.derived import protocol_numbers
 
@@ -241,7 +152,18 @@ def _print_derived(cfg, d) -> None:
             for k, v in num.items()
             if v is not None
         )
-        print(f"  protocol: {shown}")
+        show(f"  protocol: {shown}")
+
+
+def _debug_derived(cfg) -> None:
+    """With ``--verbose``: the derived quantities, as ``vrheo check`` prints."""
+    from .console import verbose
+
+    if verbose():
+        from ..experiment import derive
+
+        _debug("derived quantities of this run:")
+        _print_derived(cfg, derive(cfg), show=_debug)
 
 
 # -- commands ------------------------------------------
@@ -261,7 +183,7 @@ def cmd_check(args) -> int:
         _err(f"{args.file}: {exc}")
         return EXIT_BAD_INPUT
     _print_derived(cfg, d)
-    print("ok: the file is valid")
+    _out("ok: the file is valid")
     return EXIT_OK
 
 
@@ -284,12 +206,12 @@ def _check_sweep(path: str) -> int:
         for line in exc.lines():
             _err(line)
         return EXIT_BAD_INPUT
-    print(
+    _out(
         f"sweep of {len(members)} members ({spec['mode']}, "
         f"{spec['replicas']} replica(s)):"
     )
     for m in members:
-        print(f"  {m.name}")
+        _out(f"  {m.name}")
     counts: dict[tuple, dict[str, Any]] = {}
     for m in members:
         if m.config.fluid.chains is None:
@@ -301,7 +223,7 @@ def _check_sweep(path: str) -> int:
             counts.setdefault(tuple(sorted(c.items())), c)
     for c in counts.values():  # one line per distinct chain set-up
         _print_chains(c)
-    print("ok: the sweep file is valid")
+    _out("ok: the sweep file is valid")
     return EXIT_OK
 
 
@@ -314,6 +236,7 @@ def cmd_run(args) -> int:
     if cfg is None:
         return EXIT_BAD_INPUT
     out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    _debug_derived(cfg)
     prog = _progress(f"{cfg.name} ")
     try:
         payload = start_run(cfg, out, progress=prog, overwrite=args.overwrite)
@@ -369,6 +292,9 @@ def cmd_resume(args) -> int:
 
 def cmd_report(args) -> int:
     """Rebuild report.html of a run (or sweep) folder."""
+    from ..extras import require
+
+    require("matplotlib", "vrheo report")
     from ..analysis.report import write_report
     from ..io.outputs import CONFIG_NAME
 
@@ -379,7 +305,7 @@ def cmd_report(args) -> int:
         _err(f"{run_dir} is not a vrheo run or sweep folder")
         return EXIT_BAD_INPUT
     path = write_report(run_dir)
-    print(f"report: {path}")
+    _out(f"report: {path}")
     return EXIT_OK
 
 
@@ -456,7 +382,7 @@ def cmd_sweep(args) -> int:
             scheduler=args.scheduler,
             n_workers=args.workers,
             steps=args.steps,
-            log=print,
+            log=_out,
             batch=batch,
         )
     except (RunFolderError, ConfigError) as exc:
@@ -473,8 +399,8 @@ def cmd_sweep(args) -> int:
     for r in summary["table"]:
         v = r.get("results", {}).get(qty, {})
         val = _fmt(v.get("value", math.nan), v.get("error")) if v else r.get("status")
-        print(f"  {r['member']:<32} {qty} = {val}")
-    print(f"sweep results: {out / 'sweep_results.json'}")
+        _out(f"  {r['member']:<32} {qty} = {val}")
+    _out(f"sweep results: {out / 'sweep_results.json'}")
     return EXIT_FAILED if failed else EXIT_OK
 
 
@@ -495,20 +421,20 @@ def cmd_calibrate(args) -> int:
         _err(f"the simulation became unstable: {exc}")
         return EXIT_FAILED
     d = res["decay"]
-    print(f"velocity decay (reverse Poiseuille, |v|_0 = {d['v_max']:.3g}):")
+    _out(f"velocity decay (reverse Poiseuille, |v|_0 = {d['v_max']:.3g}):")
     steps, ratio = d["steps"], d["ratio"]
     stride = max(1, len(steps) // 10)
     for s_, r_ in list(zip(steps, ratio, strict=True))[::stride]:
-        print(f"  step {s_:>6}   <|v|>/|v|_0 = {r_:.4f}")
-    print(f"  relaxation time = {d['relaxation_time']:.4g}")
-    print(
+        _out(f"  step {s_:>6}   <|v|>/|v|_0 = {r_:.4f}")
+    _out(f"  relaxation time = {d['relaxation_time']:.4g}")
+    _out(
         f"  N_u <= {d['N_u']} steps keeps the imposed velocity within 5 %"
         f" (configured N_u = {cfg.flow.N_u})"
     )
     bc = res["bc"]
     if bc is not None:
         verdict = "passes" if bc["passed"] >= 1 else "FAILS"
-        print(
+        _out(
             f"Omega_bc check (l_bc = {bc['l_bc']:g}): <v.v_bar>/|v_bar|^2 = "
             f"{bc['ratio']:.4f} (min per bin {bc['min_bin_ratio']:.3f}, "
             f"{100 * bc['fraction_ok']:.0f}% of bins >= 0.95): {verdict} the "
@@ -530,9 +456,11 @@ def cmd_keys(args: argparse.Namespace) -> int:
 
 
 # -- entry point ------------------------------------------
-def _add_sweep_parser(sub) -> None:
+def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
     """The ``sweep`` subcommand and its options."""
-    w = sub.add_parser("sweep", help="run a sweep of experiments on Dask")
+    w = sub.add_parser(
+        "sweep", parents=[common], help="run a sweep of experiments on Dask"
+    )
     w.add_argument("file")
     w.add_argument("--out", default=None, help="sweep folder (default runs/<name>)")
     w.add_argument(
@@ -576,6 +504,29 @@ def _add_sweep_parser(sub) -> None:
     w.set_defaults(fn=cmd_sweep)
 
 
+def _add_verbosity(p: argparse.ArgumentParser, default: Any) -> None:
+    """``--quiet`` / ``--verbose`` (before or after the subcommand)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "-q",
+        "--quiet",
+        dest="verbosity",
+        action="store_const",
+        const=-1,
+        default=default,
+        help="show warnings and errors only",
+    )
+    g.add_argument(
+        "-v",
+        "--verbose",
+        dest="verbosity",
+        action="store_const",
+        const=1,
+        default=default,
+        help="also show debug lines (derived quantities, checkpoints, workers)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser."""
     from .. import __version__
@@ -584,15 +535,20 @@ def build_parser() -> argparse.ArgumentParser:
         prog="vrheo", description="vrheo, a virtual rheometer (SDPD)."
     )
     p.add_argument("--version", action="version", version=f"vrheo {__version__}")
+    _add_verbosity(p, 0)
+    common = argparse.ArgumentParser(add_help=False)
+    _add_verbosity(common, argparse.SUPPRESS)  # keeps the value given before
     sub = p.add_subparsers(dest="command", required=True)
 
-    c = sub.add_parser("check", help="validate a file, print derived quantities")
+    c = sub.add_parser(
+        "check", parents=[common], help="validate a file, print derived quantities"
+    )
     c.add_argument("file")
     c.add_argument("--steps", type=int, default=None, help="override run.steps")
     c.add_argument("--sweep", action="store_true", help="check a sweep file")
     c.set_defaults(fn=cmd_check)
 
-    r = sub.add_parser("run", help="run an experiment file")
+    r = sub.add_parser("run", parents=[common], help="run an experiment file")
     r.add_argument("file")
     r.add_argument("--out", default=None, help="run folder (default runs/<name>)")
     r.add_argument(
@@ -607,22 +563,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.set_defaults(fn=cmd_run)
 
-    s = sub.add_parser("resume", help="continue a run from its last checkpoint")
+    s = sub.add_parser(
+        "resume", parents=[common], help="continue a run from its last checkpoint"
+    )
     s.add_argument("run_dir")
     s.set_defaults(fn=cmd_resume)
 
-    t = sub.add_parser("report", help="rebuild report.html of a run folder")
+    t = sub.add_parser(
+        "report", parents=[common], help="rebuild report.html of a run folder"
+    )
     t.add_argument("run_dir")
     t.set_defaults(fn=cmd_report)
 
-    _add_sweep_parser(sub)
-    k = sub.add_parser("calibrate", help="velocity-decay and l_bc checks")
+    _add_sweep_parser(sub, common)
+    k = sub.add_parser(
+        "calibrate", parents=[common], help="velocity-decay and l_bc checks"
+    )
     k.add_argument("file")
     k.add_argument("--decay-steps", type=int, default=200)
     k.add_argument("--bc-steps", type=int, default=1000)
     k.add_argument("--json", default=None, help="also write the numbers here")
     k.set_defaults(fn=cmd_calibrate)
-    y = sub.add_parser("keys", help="every experiment-file key, from the schema")
+    y = sub.add_parser(
+        "keys", parents=[common], help="every experiment-file key, from the schema"
+    )
     y.add_argument(
         "--markdown", action="store_true", help="as a markdown table (docs/keys.md)"
     )
@@ -632,11 +596,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``vrheo`` script; returns the exit code."""
+    from ..extras import MissingPackage
+
     args = build_parser().parse_args(argv)
+    setup_logging(args.verbosity)
     with warnings.catch_warnings():
         warnings.simplefilter("default")
         warnings.showwarning = lambda m, *a, **k: _warn(str(m))  # one line each
-        return int(args.fn(args))
+        try:
+            return int(args.fn(args))
+        except MissingPackage as exc:  # raised before anything is written
+            _err(str(exc))
+            return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

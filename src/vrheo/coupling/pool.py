@@ -124,6 +124,9 @@ class CellPool:
         scheduler: str | None = None,
         n_workers: int | None = None,
     ) -> None:
+        from ..extras import require
+
+        require("distributed", "coupling.CellPool (Dask)")
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self._cluster = None

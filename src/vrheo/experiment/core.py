@@ -439,7 +439,9 @@ class Experiment:
     def results_table(self):
         """The results as a pandas DataFrame, one row per quantity (columns
         value, error, unit, n_samples, n_eff, description)."""
-        import pandas as pd
+        from ..extras import require
+
+        pd = require("pandas", "Experiment.results_table")
 
         res = self.results(include_performance=False)
         res.pop("protocol", None)  # curves, not a quantity

@@ -8,16 +8,31 @@ input happens before the folder is created, so a refused run leaves nothing.
 from __future__ import annotations
 
 import contextlib
+import logging
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 
 from ..errors import VrheoError
+from ..extras import available, install_hint
 from ..io.lock import LOCK_NAME, FolderInUse, FolderLock
 from ..io.schema import ExperimentConfig
 from ..measure.stress import PART_NAMES
 from .core import Experiment, Progress
+
+log = logging.getLogger(__name__)
+
+
+def _can_write(what: str, module: str, final: bool) -> bool:
+    """Whether ``module`` (an optional package) is installed; at the end of
+    a run without it, a note that ``what`` was skipped."""
+    if available(module):
+        return True
+    if final:
+        log.warning("%s not written: %s is not installed (%s)", what, module,
+                    install_hint(module))  # fmt: skip
+    return False
 
 
 class RunFolderError(VrheoError):
@@ -42,13 +57,14 @@ def locked(folder) -> Iterator[None]:
 def _write_checkpoint(exp: Experiment, run_dir, config_text: str) -> None:
     from ..io.checkpoint import save_checkpoint
 
-    save_checkpoint(
+    path = save_checkpoint(
         run_dir,
         exp.step,
         exp.state_dict(),
         config_text,
         keep=exp.cfg.output.keep_checkpoints,
     )
+    log.debug("checkpoint at step %d: %s", exp.step, path)
     # the partial outputs go with each checkpoint (a killed run still shows them)
     _write_outputs(exp, run_dir, final=False)
 
@@ -95,7 +111,11 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         write_time_series(run_dir / SERIES_NAME, exp.recorder.series())
         for name, curve in payload.get("protocol", {}).get("curves", {}).items():
             write_time_series(run_dir / f"curve_{name}.csv", curve)
-    if cfg.output.profiles and exp.recorder.prof_samples > 0:
+    if (
+        cfg.output.profiles
+        and exp.recorder.prof_samples > 0
+        and _can_write(PROFILES_NAME, "h5py", final)
+    ):
         prof = exp.recorder.profiles()
         flow = cfg.flow
         if flow.preset == "planar_extension":
@@ -131,7 +151,7 @@ def _finish(exp: Experiment, run_dir, config_text: str) -> dict[str, Any]:
     man["status"] = "finished"
     man["finished_step"] = exp.step
     write_json(run_dir / MANIFEST_NAME, man)
-    if exp.cfg.output.report:
+    if exp.cfg.output.report and _can_write("report.html", "matplotlib", True):
         from ..analysis.report import write_report
 
         write_report(run_dir)

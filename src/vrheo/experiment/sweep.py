@@ -73,7 +73,9 @@ def flat_table(table: list[dict[str, Any]]):
     """The sweep as a pandas DataFrame: one row per member (``member``,
     ``replica``, ``status``, ``error``, one column per swept key), one column
     per result (its value) and ``<result>_error`` (its standard error)."""
-    import pandas as pd
+    from ..extras import require
+
+    pd = require("pandas", "the sweep table")
 
     rows = []
     for r in table:
@@ -294,6 +296,10 @@ def run_sweep(
     """
     from pathlib import Path
 
+    from ..extras import require
+
+    require("distributed", "vrheo sweep (Dask)")  # before anything is written
+    require("pandas", "the sweep table")
     log = log or (lambda s: None)
     out_dir = Path(out_dir)
     with locked(out_dir):  # a second sweep on this folder is refused
@@ -323,9 +329,14 @@ def _sweep(
     }
     write_json(out_dir / "sweep_results.json", summary)
     write_flat_table(table, out_dir)
-    from ..analysis.report import write_report
+    from ..extras import available
 
-    write_report(out_dir)
+    if available("matplotlib"):
+        from ..analysis.report import write_report
+
+        write_report(out_dir)
+    else:
+        log("report.html not written: matplotlib is not installed")
     return summary
 
 

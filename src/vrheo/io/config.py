@@ -28,6 +28,7 @@ from pydantic import ValidationError
 from ..polymers import chain_count
 from .derived import chain_counts, lattice_count, time_step, time_step_limits_of
 from .initial_state import check_initial_state
+from .limits import MAX_PARTICLES, check_magnitudes, check_optional_packages
 from .problems import ConfigProblems, Problem, problems_from_validation
 from .protocol_checks import check_protocol, cycles_set_length
 from .schema import (
@@ -89,13 +90,21 @@ def read_mapping(path: str | Path) -> dict[str, Any]:
         ) from None
     try:
         if p.suffix in (".yaml", ".yml"):
-            import yaml
+            from ..extras import MissingPackage, require
 
+            try:
+                yaml = require("yaml", "a YAML experiment file")
+            except MissingPackage as exc:
+                raise ConfigProblems(
+                    [Problem("file", str(p), str(exc))], str(p)
+                ) from None
             data = yaml.safe_load(text.decode())
         elif p.suffix == ".json":
             data = json.loads(text.decode())
         else:
             data = tomllib.loads(text.decode())
+    except ConfigProblems:
+        raise
     except Exception as exc:  # any parser error: one line naming it
         raise ConfigProblems(
             [Problem("file", str(p), f"valid {p.suffix or 'TOML'} syntax ({exc})")],
@@ -203,10 +212,21 @@ def load_field_file(path: str | Path, dim: int) -> np.ndarray:
 
 
 def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
-    """Cross-field checks of a schema-valid config (empty list: all good)."""
-    out = _check_core(cfg)
+    """Cross-field checks of a schema-valid config (empty list: all good).
+
+    Values too large for reduced units are refused first, so that no derived
+    quantity overflows; floating-point warnings of the derived quantities of
+    a bad config are silenced (the problems name the keys instead)."""
+    out = check_magnitudes(cfg.model_dump()) + _check_core(cfg)
     if out:
         return out
+    with np.errstate(all="ignore"):
+        return _check_sized(cfg)
+
+
+def _check_sized(cfg: ExperimentConfig) -> list[Problem]:
+    """:func:`check_experiment` once every number is of a sane size."""
+    out: list[Problem] = []
     out += _check_box(cfg)
     out += _check_flow_rates(cfg)
     out += _check_flow_sources(cfg)
@@ -218,6 +238,7 @@ def check_experiment(cfg: ExperimentConfig) -> list[Problem]:
         out.extend(check_units(cfg.units))
     out += _check_run(cfg, out)
     out += check_initial_state(cfg)
+    out += check_optional_packages(cfg)
     out = list({str(q): q for q in out}.values())  # one line per problem
     return out + _check_length(cfg, out)
 
@@ -270,6 +291,16 @@ def _check_box(cfg: ExperimentConfig) -> list[Problem]:
             )
         elif Lk < g.dx:
             out.append(Problem("geometry.dx", g.dx, f"dx below the box edge {Lk:g}"))
+    n_est = math.prod(Lk / g.dx for Lk in Lbox)  # before any lattice is built
+    if not out and not n_est <= MAX_PARTICLES:
+        out.append(
+            Problem(
+                "geometry.l",
+                g.l[0] if len(g.l) == 1 else g.l,
+                f"a box of at most {MAX_PARTICLES:.1e} particles at dx = {g.dx:g} "
+                f"(this one holds ~{n_est:.2g})",
+            )
+        )
     return out
 
 

@@ -67,6 +67,11 @@ def check_initial_state(cfg: ExperimentConfig) -> list[Problem]:
     if cfg.fluid.chains is not None:
         why = "a fluid without [fluid.chains] (chains start on a lattice)"
         return [Problem(KEY, r.initial_state, why)]
+    from ..extras import available, install_hint
+
+    if not available("gsd"):
+        why = f"needs gsd, which is not installed ({install_hint('gsd')})"
+        return [Problem(KEY, r.initial_state, why)]
     try:
         fr = read_frame(r.initial_state, r.initial_frame)
     except IndexError as exc:
