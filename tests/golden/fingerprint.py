@@ -86,11 +86,14 @@ def run_example(path: Path, out: Path) -> dict[str, str]:
     return folder_fingerprint(out)
 
 
-def record() -> None:
-    """Run every example and write the golden fingerprints."""
-    table = {}
+def record(only: list[str] | None = None) -> None:
+    """Run every example (or those named in ``only``, keeping the others'
+    recorded values) and write the golden fingerprints."""
+    table = json.loads(GOLDEN.read_text())["examples"] if only else {}
     with tempfile.TemporaryDirectory() as tmp:
         for f in example_files():
+            if only and f.stem not in only:
+                continue
             table[f.stem] = run_example(f, Path(tmp) / f.stem)
             print(f.stem, table[f.stem]["state"][:12], flush=True)
     doc = {"environment": environment(), "steps": "30 (3D: 4)", "examples": table}
@@ -99,6 +102,8 @@ def record() -> None:
 
 if __name__ == "__main__":
     if "--record" in sys.argv:
-        record()
+        # --record [NAME ...]: only the named examples (new ones, say)
+        names = [a for a in sys.argv[1:] if a != "--record"]
+        record(names or None)
     else:
         print(__doc__)

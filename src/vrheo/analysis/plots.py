@@ -410,3 +410,36 @@ def protocol_png(curves: dict[str, dict[str, list[float]]]) -> bytes | None:
         ax.set_ylabel(yl)
         ax.axhline(0.0, color="0.7", lw=0.5)
     return _png(fig)
+
+
+def panels_png(panels: Sequence[dict]) -> bytes:
+    """A figure of data panels (the paper-reproduction figures).
+
+    Each panel: ``title``, ``xlabel``, ``ylabel``, optional ``xlog`` /
+    ``ylog``, ``series`` (each ``label``, ``x``, ``y``, optional ``yerr``
+    and ``style``: a matplotlib format such as ``"o-"``) and ``hlines``
+    (``[y, label]`` pairs, drawn dashed).
+    """
+    fig, axes = _figure(len(panels), ncols=2)
+    for ax, p in zip(axes, panels, strict=True):
+        for s in p.get("series", []):
+            x = np.asarray(s["x"], dtype=float)
+            y = np.asarray(s["y"], dtype=float)
+            err = s.get("yerr")
+            style = s.get("style", "o-")
+            if err is not None:
+                ax.errorbar(x, y, yerr=np.asarray(err, dtype=float), fmt=style,
+                            ms=3, capsize=2, label=s.get("label"))  # fmt: skip
+            else:
+                ax.plot(x, y, style, ms=3, label=s.get("label"))
+        for y, label in p.get("hlines", []):
+            ax.axhline(y, ls="--", lw=0.8, color="0.4", label=label)
+        if p.get("xlog"):
+            ax.set_xscale("log")
+        if p.get("ylog"):
+            ax.set_yscale("log")
+        ax.set_title(p.get("title", ""), fontsize=9)
+        ax.set_xlabel(p.get("xlabel", ""))
+        ax.set_ylabel(p.get("ylabel", ""))
+        _legend(ax)
+    return _png(fig)

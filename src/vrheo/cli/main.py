@@ -447,6 +447,38 @@ def cmd_calibrate(args) -> int:
     return EXIT_OK
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run paper-reproduction items (``vrheo reproduce ITEM [--quick]``)."""
+    from ..reproduce import ITEMS, run_item
+
+    if args.list or not args.items:
+        for name, item in ITEMS.items():
+            print(f"{name:<10} {item.figure:<10} {item.title}")
+        return EXIT_OK
+    names = list(ITEMS) if args.items == ["all"] else args.items
+    unknown = [n for n in names if n not in ITEMS]
+    if unknown:
+        allowed = ", ".join(ITEMS)
+        _err(f"item = {unknown[0]!r} is not allowed: one of {allowed} or all")
+        return EXIT_BAD_INPUT
+    root = Path(args.out) if args.out else Path("runs") / "reproduce"
+    for name in names:
+        out = root / (f"{name}_quick" if args.quick else name)
+        _out(f"{name}: {ITEMS[name].figure}, {ITEMS[name].title} -> {out}")
+        try:
+            res = run_item(name, out, quick=args.quick, workers=args.workers)
+        except KeyboardInterrupt:
+            _err(f"interrupted; run the same command to continue ({out})")
+            return EXIT_INTERRUPTED
+        except RuntimeError as exc:
+            _err(f"{name}: {exc}")
+            return EXIT_FAILED
+        for r in res.rows:
+            val = _fmt(r.value, r.error)
+            _out(f"  {r.quantity}: {val}  (paper: {r.paper})  {r.note}")
+    return EXIT_OK
+
+
 def cmd_keys(args: argparse.Namespace) -> int:
     """Print every experiment-file key, from the schema (``vrheo keys``)."""
     from ..io.keys import keys_markdown, keys_text
@@ -584,6 +616,15 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--bc-steps", type=int, default=1000)
     k.add_argument("--json", default=None, help="also write the numbers here")
     k.set_defaults(fn=cmd_calibrate)
+    q = sub.add_parser("reproduce", parents=[common], help="redo a paper figure")
+    q.add_argument("items", nargs="*", help="item names (--list), or all")
+    q.add_argument("--list", action="store_true", help="list the items")
+    q.add_argument(
+        "--quick", action="store_true", help="the under-a-minute pipeline check"
+    )
+    q.add_argument("--out", default=None, help="folder (default runs/reproduce)")
+    q.add_argument("--workers", type=int, default=1, help="parallel points (Dask)")
+    q.set_defaults(fn=cmd_reproduce)
     y = sub.add_parser(
         "keys", parents=[common], help="every experiment-file key, from the schema"
     )

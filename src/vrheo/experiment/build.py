@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -262,6 +262,22 @@ def freeze_walls(cfg: ExperimentConfig, sim: Simulation) -> list[Wall]:
     sim.state.time = 0.0
     sim.add(WallReflection(walls))
     return walls
+
+
+def body_force(cfg: ExperimentConfig) -> Any:
+    """The force operation of ``[body_force]`` (None without one):
+    ``BodyForce`` (uniform, on every fluid particle) or
+    ``ReversePoiseuilleForce`` (+g below half the period, -g above)."""
+    bf = cfg.body_force
+    if bf is None:
+        return None
+    if bf.kind == "uniform":
+        from ..flow.walls import BodyForce
+
+        return BodyForce((bf.g, 0.0, 0.0))
+    from ..flow.poiseuille import ReversePoiseuilleForce
+
+    return ReversePoiseuilleForce(bf.g)
 
 
 def measured_region(

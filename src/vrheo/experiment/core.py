@@ -128,6 +128,9 @@ class Experiment:
         self.chains = self._chain_sampler()
         self.recorder = self._build_recorder()
         self.walls = build.freeze_walls(cfg, self.sim)
+        force = build.body_force(cfg)
+        if force is not None:  # after the walls froze: they take no force
+            self.sim.add(force)
         # sample before the imposition resets the shell (the core is untouched)
         self.sim.add(self.recorder)
         self.green_kubo = green_kubo_sampler(self)
@@ -411,6 +414,8 @@ class Experiment:
             return PROTOCOL_MAIN[kind]
         if self.green_kubo is not None and self.cfg.flow.preset == "none":
             return ("eta_0_green_kubo", "viscosity")
+        if self.cfg.body_force is not None:
+            return ("eta_poiseuille_over_eta", "1")
         return MAIN_QUANTITY["user" if self.user_field else self.cfg.flow.preset]
 
     def main_estimate(self) -> tuple[str, float, float] | None:

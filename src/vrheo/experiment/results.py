@@ -191,6 +191,41 @@ def _state_results(t: ResultTable, prod: dict[str, np.ndarray], D: int, su: str)
             )
 
 
+def body_force_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithError:
+    """The viscosity fitted to the velocity profile of a ``[body_force]``
+    channel, from the profile blocks (docs/theory.md section 10): a free
+    parabola between the walls (``uniform``; bins half a kernel off the wall
+    faces) or the reverse-Poiseuille shape over the period."""
+    from ..io.body_force import channel_gap
+
+    cfg, sl = exp.cfg, exp.recorder.slabs
+    bf = cfg.body_force
+    assert bf is not None
+    blocks = sl.block_estimates()
+    vx, edges, y = blocks["velocity"][..., 0], sl.edges, sl.centres
+    if bf.kind == "reverse_poiseuille":
+        rho = float(np.mean(sl.mass_density))
+        L_y = float(exp.sim.L[1])
+        eta, _ = rh.reverse_poiseuille_viscosity(edges, vx, L_y, bf.g, rho, blocks=True)
+        how = "reverse-Poiseuille profile fit"
+    else:
+        y_lo, y_hi = channel_gap(cfg) or (0.0, float(exp.sim.L[1]))
+        half = 0.5 * cfg.h
+        inner = (y > y_lo + half) & (y < y_hi - half)
+        rho = float(np.mean(sl.mass_density[inner]))
+        eta, _ = rh.poiseuille_viscosity(y[inner], vx[:, inner], bf.g, rho)
+        how = "parabola fit between the walls"
+    doc = f"viscosity of the body-force channel flow ({how}, {len(vx)} blocks)"
+    t.put("eta_poiseuille", eta, vu, doc)
+    t.put(
+        "eta_poiseuille_over_eta",
+        eta.scaled(1.0 / cfg.fluid.eta),
+        "1",
+        "fitted channel viscosity over the input eta",
+    )
+    return eta
+
+
 def experiment_results(
     exp: Experiment, include_performance: bool = True
 ) -> dict[str, Any]:
@@ -217,6 +252,8 @@ def experiment_results(
     if cfg.protocol.kind in NOT_STEADY:  # no constant rate to divide by
         family = None
     total = family(t, ctx) if family is not None else None
+    if cfg.body_force is not None:
+        total = body_force_results(t, exp, vu)
     if exp.recorder.tracer:
         full = exp.recorder.series()
         t["tracer_D_final"] = {

@@ -26,6 +26,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from ..polymers import chain_count
+from .body_force import check_body_force
 from .derived import chain_counts, lattice_count, time_step, time_step_limits_of
 from .initial_state import check_initial_state
 from .limits import MAX_PARTICLES, check_magnitudes, check_optional_packages
@@ -234,6 +235,7 @@ def _check_sized(cfg: ExperimentConfig) -> list[Problem]:
         out.extend(check_chains(cfg))
     out += _check_measurement(cfg)
     out += check_protocol(cfg)
+    out += check_body_force(cfg)
     if cfg.units is not None:
         out.extend(check_units(cfg.units))
     out += _check_run(cfg, out)

@@ -26,6 +26,7 @@ from pydantic import (
 
 from ..flow.domain import box_lengths
 from ..flow.fields import max_linear_speed, max_nodal_speed, preset_gradient
+from .body_force import BodyForceConfig, body_force_speed
 
 FLOW_PRESETS = (
     "none",
@@ -538,6 +539,9 @@ class ExperimentConfig(BaseModel):
     units: UnitsConfig | None = Field(
         None, description="[units]: physical scales; omit for reduced units only"
     )
+    body_force: BodyForceConfig | None = Field(
+        None, description="[body_force]: a channel flow driven by a body force"
+    )
 
     # -- derived geometry (no engine objects) ----------------------------------
     @property
@@ -636,6 +640,8 @@ class ExperimentConfig(BaseModel):
 
     def _steady_flow_speed(self) -> float:
         f, g = self.flow, self.geometry
+        if self.body_force is not None:
+            return body_force_speed(self)
         if f.nodal_velocities is not None:
             grow = 1.0
             if f.nodes == "core":  # extrapolated over the shell

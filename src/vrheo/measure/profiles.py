@@ -217,8 +217,18 @@ class SlabProfile:
         deviation of the non-empty blocks' values over the square root of
         their number; nan with fewer than two): ``number_density``,
         ``mass_density``, ``velocity``, ``kT`` and ``stress_total``."""
+        est = self.block_estimates(include_random)
+        nb = est["velocity"].shape[0]
+        if nb < 2:
+            return {k: np.full(v.shape[1:], np.nan) for k, v in est.items()}
+        return {k: v.std(axis=0, ddof=1) / np.sqrt(nb) for k, v in est.items()}
+
+    def block_estimates(self, include_random: bool = False) -> dict[str, np.ndarray]:
+        """The profiles of each non-empty block, ``(n_blocks, n_bins, ...)``:
+        ``number_density``, ``mass_density``, ``velocity``, ``kT`` and
+        ``stress_total`` (consecutive blocks of the samples: nearly
+        independent estimates when a block outlasts the correlation time)."""
         ok = self._b_n > 0
-        nb = int(ok.sum())
         V = self.grid.bin_volume
         n = self._b_n[ok]
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -237,9 +247,7 @@ class SlabProfile:
                     self._b_stress[ok] / n[:, None, None, None, None], include_random
                 ),
             }
-        if nb < 2:
-            return {k: np.full(v.shape[1:], np.nan) for k, v in est.items()}
-        return {k: v.std(axis=0, ddof=1) / np.sqrt(nb) for k, v in est.items()}
+        return est
 
     def _check(self) -> None:
         if self.n_samples == 0:

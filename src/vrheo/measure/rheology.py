@@ -264,6 +264,7 @@ def reverse_poiseuille_viscosity(
     rho: float,
     equilibrate: bool = False,
     t0: int | None = None,
+    blocks: bool = False,
 ) -> tuple[MeanWithError, MeanWithError]:
     """Viscosity from a reverse-Poiseuille profile fit (docs/theory.md section 10).
 
@@ -279,6 +280,9 @@ def reverse_poiseuille_viscosity(
         vx_series: (n_samples, n_bins) bin mean ``v_x``.
         L_y: period. g: body acceleration on ``y < L_y/2`` (``-g`` above).
         rho: mean mass density.
+        blocks: the rows of ``vx_series`` are block means (nearly
+            independent): ``A`` is their plain mean and standard error
+            (:func:`block_mean`) instead of the correlated-series estimate.
 
     Returns:
         ``(eta, A)`` as ``MeanWithError``.
@@ -291,7 +295,45 @@ def reverse_poiseuille_viscosity(
         raise ConfigError("vx_series", v.shape, f"(n_samples, {phi.shape[0]})")
     X = np.stack([phi, np.ones_like(phi)], axis=1)
     w = np.linalg.pinv(X)[0]  # A(t) = w . v(t)
-    A = _analyse(v @ w, equilibrate, t0)
+    A = block_mean(v @ w) if blocks else _analyse(v @ w, equilibrate, t0)
     eta = rho * g / (2.0 * A.mean)
     sem = eta * A.sem / abs(A.mean)
     return MeanWithError(eta, sem, A.g, A.n_eff, A.t0, A.n), A
+
+
+def block_mean(values: np.ndarray) -> MeanWithError:
+    """Mean and standard error of nearly independent block estimates
+    (``sd / sqrt(n)``, ``g = 1``)."""
+    a = np.asarray(values, dtype=np.float64)
+    n = a.shape[0]
+    sem = float(a.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    return MeanWithError(float(a.mean()), sem, 1.0, float(n), 0, n)
+
+
+def poiseuille_viscosity(
+    y: np.ndarray, vx_blocks: np.ndarray, g: float, rho: float
+) -> tuple[MeanWithError, MeanWithError]:
+    """Viscosity of walled Poiseuille flow from block profiles
+    (docs/theory.md section 10).
+
+    Each block's profile is fitted with a free parabola ``v_x = c2 y^2 + c1 y
+    + c0`` (so a slip at the walls does not bias it); the Newtonian profile
+    ``rho g (y - y_lo)(y_hi - y) / (2 eta)`` has ``c2 = -rho g / (2 eta)``.
+
+    Args:
+        y: (n_bins,) bin centres inside the channel (half a kernel off the
+            walls). vx_blocks: (n_blocks, n_bins) block mean ``v_x``.
+        g: body acceleration along x. rho: mean mass density.
+
+    Returns:
+        ``(eta, c2)``: ``c2`` over the blocks (:func:`block_mean`), ``eta =
+        -rho g / (2 c2)`` with its first-order error.
+    """
+    v = np.asarray(vx_blocks, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] != len(y) or len(y) < 3:
+        raise ConfigError("vx_blocks", v.shape, f"(n_blocks, {len(y)} >= 3 bins)")
+    c2 = block_mean(np.polyfit(np.asarray(y, dtype=np.float64), v.T, 2)[0])
+    eta = -rho * g / (2.0 * c2.mean)
+    return MeanWithError(
+        eta, abs(eta) * c2.sem / abs(c2.mean), 1.0, c2.n_eff, 0, c2.n
+    ), c2

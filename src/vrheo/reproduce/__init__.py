@@ -1,0 +1,29 @@
+"""The paper, figure by figure, through vrheo's boundary-condition rheometer.
+
+``vrheo reproduce ITEM [--quick]`` runs one item and writes its table and
+figure (``vrheo.reproduce.core``); docs/paper.md shows the recorded full runs
+beside the paper.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .core import Item, ItemResult, write_item
+from .fig3 import ITEM as FIG3A
+from .shear import FIG5, FIG6
+
+#: every item, by name
+ITEMS: dict[str, Item] = {i.name: i for i in (FIG3A, FIG5, FIG6)}
+
+
+def run_item(name: str, out: Path, quick: bool = False, workers: int = 1) -> ItemResult:
+    """Run item ``name`` into ``out`` and write its table and figure."""
+    item = ITEMS[name]
+    out.mkdir(parents=True, exist_ok=True)
+    result = item.run(quick, out, workers)
+    write_item(item, result, out, quick)
+    return result
+
+
+__all__ = ["ITEMS", "Item", "ItemResult", "run_item"]

@@ -1,0 +1,182 @@
+"""The paper-reproduction suite: items, their points, and what they write.
+
+An item reproduces one figure of the paper through vrheo's own
+boundary-condition rheometer. It starts from a base experiment file shipped
+in ``vrheo/reproduce/files/`` (a user can copy and run it with ``vrheo
+run``), varies its keys point by point, runs every point (in parallel on a
+local Dask cluster when there are several workers), and writes into its
+folder:
+
+* ``table.json`` / ``table.md``: each quantity the paper states or plots,
+  the paper's value (as the paper gives it), vrheo's value with its standard
+  error, and a note on the agreement or on the cause of a difference;
+* ``figure.png`` (when matplotlib is installed) from ``panels`` in
+  ``table.json``, so the figure can be redrawn without re-simulating;
+* ``points/<name>/``: the run folder of every point.
+
+``quick`` variants run tiny versions of the same points (under a minute, in
+CI); their numbers check the pipeline, not the physics.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..io.checkpoint import atomic_write_text
+
+
+@dataclass
+class Row:
+    """One line of an item's table: the paper's value against vrheo's."""
+
+    quantity: str
+    paper: str
+    value: float
+    error: float | None
+    note: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {
+            "quantity": self.quantity,
+            "paper": self.paper,
+            "value": self.value,
+            "error": self.error,
+            "note": self.note,
+        }
+
+
+@dataclass
+class ItemResult:
+    """What an item reports: its table, figure panels and raw numbers."""
+
+    rows: list[Row]
+    panels: list[dict[str, Any]]
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Item:
+    """A paper figure reproduced by ``run(quick, out, workers)``."""
+
+    name: str
+    figure: str
+    title: str
+    base_file: str
+    run: Callable[[bool, Path, int], ItemResult]
+
+
+def base_config(file_name: str) -> dict[str, Any]:
+    """The base experiment file ``vrheo/reproduce/files/<file_name>`` as a
+    mapping (a fresh copy)."""
+    text = resources.files("vrheo.reproduce").joinpath("files", file_name).read_text()
+    return tomllib.loads(text)
+
+
+def with_keys(base: dict[str, Any], keys: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``base`` with dotted ``keys`` set (``"fluid.eta": 10``)."""
+    out = copy.deepcopy(base)
+    for dotted, value in keys.items():
+        *path, last = dotted.split(".")
+        node = out
+        for p in path:
+            node = node.setdefault(p, {})
+        node[last] = value
+    return out
+
+
+def run_points(
+    points: dict[str, dict[str, Any]], out: Path, workers: int
+) -> dict[str, dict[str, Any]]:
+    """Run every experiment mapping of ``points`` into ``out/points/<name>``
+    (finished points are kept; interrupted ones resume); their results by
+    name (``{quantity: {value, error, ...}}``). Raises ``RuntimeError`` naming
+    the failed points."""
+    from ..experiment.sweep import local_cluster, run_sweep_member
+
+    folder = out / "points"
+    folder.mkdir(parents=True, exist_ok=True)
+    names = list(points)
+    if workers > 1 and len(names) > 1:
+        from dask.distributed import Client
+
+        with local_cluster(min(workers, len(names))) as cluster, Client(cluster) as c:
+            futs = [
+                c.submit(run_sweep_member, points[n], str(folder / n), pure=False)
+                for n in names
+            ]
+            rows = c.gather(futs)
+    else:
+        rows = [run_sweep_member(points[n], str(folder / n)) for n in names]
+    failed = [r for r in rows if r["status"] != "finished"]
+    if failed:
+        lines = "; ".join(f"{r['member']}: {r['error']}" for r in failed)
+        raise RuntimeError(f"points failed: {lines}")
+    return {n: r["results"] for n, r in zip(names, rows, strict=True)}
+
+
+def value(results: dict[str, Any], key: str) -> tuple[float, float | None]:
+    """``(value, error)`` of one reported quantity."""
+    q = results[key]
+    return float(q["value"]), (None if q["error"] is None else float(q["error"]))
+
+
+def write_item(item: Item, result: ItemResult, out: Path, quick: bool) -> list[Path]:
+    """Write ``table.json``, ``table.md`` and ``figure.png`` (with
+    matplotlib); the paths written."""
+    from .. import __version__
+    from ..extras import available
+
+    doc = {
+        "item": item.name,
+        "figure": item.figure,
+        "title": item.title,
+        "quick": quick,
+        "vrheo": __version__,
+        "rows": [r.as_dict() for r in result.rows],
+        "panels": result.panels,
+        "data": result.data,
+    }
+    paths = [out / "table.json", out / "table.md"]
+    atomic_write_text(paths[0], json.dumps(doc, indent=1, default=float) + "\n")
+    atomic_write_text(paths[1], table_markdown(item, result.rows, quick))
+    if available("matplotlib"):
+        from ..analysis.plots import panels_png
+
+        (out / "figure.png").write_bytes(panels_png(result.panels))
+        paths.append(out / "figure.png")
+    return paths
+
+
+def table_markdown(item: Item, rows: Sequence[Row], quick: bool) -> str:
+    """The table of an item as markdown."""
+    from ..analysis.report import format_value
+
+    head = f"### {item.figure}: {item.title}"
+    if quick:
+        head += " (quick variant: a pipeline check, not the physics)"
+    lines = [head, "", "| quantity | paper | vrheo | note |", "|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r.quantity} | {r.paper} | {format_value(r.value, r.error)} "
+            f"| {r.note} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def mean_sem(values: Sequence[float]) -> tuple[float, float | None]:
+    """Mean and standard error over replicas (None for one replica)."""
+    import math
+
+    import numpy as np
+
+    a = np.asarray(values, dtype=float)
+    sem = float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else None
+    return float(a.mean()), sem
