@@ -16,6 +16,7 @@ nav:
   - Coupling to continuum solvers: coupling.md
   - Examples: examples.md
   - Python API: api.md
+  - The paper, figure by figure: paper.md
   - Validation: validation.md
   - Performance: performance.md
 markdown_extensions:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vrheo.io.body_force import body_force_speed, channel_gap
+from vrheo.io.body_force import body_force_speed, channel_gap, couette_speed
 from vrheo.io.config import ConfigProblems, validate_experiment
 from vrheo.measure.rheology import poiseuille_viscosity, reverse_poiseuille_viscosity
 
@@ -89,5 +89,14 @@ def test_reverse_fit_on_block_profiles(rng):
 
     v = rho * g / (2 * eta) * reverse_poiseuille_shape_bin_average(edges, L) + 0.1
     blocks = v + rng.normal(0, 0.02, (16, v.size))
-    fit, _ = reverse_poiseuille_viscosity(edges, blocks, L, g, rho)
+    fit, _ = reverse_poiseuille_viscosity(edges, blocks, L, g, rho, blocks=True)
     assert abs(fit.mean - eta) < 4 * fit.sem < 0.1
+
+
+def test_walls_moving_apart_along_x_make_a_couette_experiment():
+    moving = [WALLS[0], {**WALLS[1], "velocity": [4.0, 0.0, 0.0]}]
+    d = channel(walls=moving)
+    del d["body_force"]
+    assert couette_speed(validate_experiment(d)) == 4.0
+    d["geometry"]["walls"] = WALLS  # both at rest: no Couette flow
+    assert couette_speed(validate_experiment(d)) is None

@@ -437,13 +437,14 @@ def test_direct_reverse_poiseuille_run_starts_moving_along_the_force():
     assert np.allclose(d["centres"], [0.25, 0.75, 1.25, 1.75])
 
 
-def test_local_workers_get_one_numba_thread(dask_client):
-    """Each local worker runs one Numba thread; this process's environment is
-    untouched (the autouse fixture in conftest.py checks that)."""
+def test_local_workers_run_on_one_numba_thread(dask_client):
+    """A run on a local worker defaults to one Numba thread; this process's
+    environment is untouched (the autouse fixture in conftest.py checks
+    that)."""
 
     def worker_threads():
-        import numba
+        from vrheo.experiment.build import set_threads
 
-        return numba.config.NUMBA_NUM_THREADS
+        return set_threads(None)
 
     assert set(dask_client.run(worker_threads).values()) == {1}

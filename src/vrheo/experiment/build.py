@@ -37,13 +37,22 @@ AXES = {"x": 0, "y": 1, "z": 2}
 _CHAIN_KEYS = {"N_chain": "N", "n_chains": "phi_p", "phi_p": "phi_p"}
 
 
+#: environment variable: the default thread count of a run (local Dask
+#: workers get 1, so that n workers use n cores)
+THREADS_ENV = "VRHEO_THREADS"
+
+
 def set_threads(threads: int | None) -> int:
     """Numba threads for this run: ``threads`` (capped by NUMBA_NUM_THREADS,
-    with a warning) or all of them."""
+    with a warning), else ``$VRHEO_THREADS``, else all of them."""
+    import os
+
     import numba
 
     cap = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
-    n = cap if threads is None else int(threads)
+    if threads is None:
+        threads = int(os.environ.get(THREADS_ENV, cap))
+    n = int(threads)
     if n > cap:
         warnings.warn(
             f"run.threads = {n} exceeds NUMBA_NUM_THREADS = {cap}; using {cap}",

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..flow.protocol import ClockedField
 from ..flow.schedule import GradientSchedule
+from ..io.body_force import couette_speed
 from ..io.derived import Derived, derive, protocol_amplitude
 from ..io.schema import ExperimentConfig
 from ..simulation.simulation import Simulation
@@ -416,6 +417,8 @@ class Experiment:
             return ("eta_0_green_kubo", "viscosity")
         if self.cfg.body_force is not None:
             return ("eta_poiseuille_over_eta", "1")
+        if couette_speed(self.cfg) is not None:
+            return ("eta_couette_over_eta", "1")
         return MAIN_QUANTITY["user" if self.user_field else self.cfg.flow.preset]
 
     def main_estimate(self) -> tuple[str, float, float] | None:

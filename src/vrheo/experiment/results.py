@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from ..io.body_force import couette_speed
 from ..measure import rheology as rh
 from ..measure.statistics import MeanWithError, mean_with_error
 from .protocol_results import NOT_STEADY, time_dependent_results
@@ -226,6 +227,36 @@ def body_force_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithErro
     return eta
 
 
+def couette_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithError:
+    """Walled Couette flow (walls moving relative to each other along x, no
+    body force): per profile block, the slope of a straight line through the
+    bins more than h/2 from the walls and their mean shear stress,
+    ``eta = sigma_xy / (dv_x/dy)``; the mean and error over the blocks
+    (docs/theory.md section 10)."""
+    from ..io.body_force import channel_gap
+
+    cfg, sl = exp.cfg, exp.recorder.slabs
+    y_lo, y_hi = channel_gap(cfg) or (0.0, float(exp.sim.L[1]))
+    y = sl.centres
+    inner = (y > y_lo + 0.5 * cfg.h) & (y < y_hi - 0.5 * cfg.h)
+    blocks = sl.block_estimates(cfg.measurement.random_stress)
+    vx = blocks["velocity"][:, inner, 0]
+    sxy = blocks["stress_total"][:, inner, 0, 1].mean(axis=1)
+    rates = np.polyfit(y[inner], vx.T, 1)[0]
+    slope = rh.block_mean(rates)
+    eta = rh.block_mean(sxy / rates)
+    doc = "walled Couette viscosity sigma_xy / (dv_x/dy) over the channel"
+    t.put("gamma_dot_couette", slope, "1/time", "fitted shear rate of the channel")
+    t.put("eta_couette", eta, vu, f"{doc} ({len(vx)} blocks)")
+    t.put(
+        "eta_couette_over_eta",
+        eta.scaled(1.0 / cfg.fluid.eta),
+        "1",
+        "walled Couette viscosity over the input eta",
+    )
+    return eta
+
+
 def experiment_results(
     exp: Experiment, include_performance: bool = True
 ) -> dict[str, Any]:
@@ -254,6 +285,8 @@ def experiment_results(
     total = family(t, ctx) if family is not None else None
     if cfg.body_force is not None:
         total = body_force_results(t, exp, vu)
+    elif couette_speed(cfg) is not None:
+        total = couette_results(t, exp, vu)
     if exp.recorder.tracer:
         full = exp.recorder.series()
         t["tracer_D_final"] = {

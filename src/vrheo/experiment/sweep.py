@@ -367,10 +367,12 @@ BATCH_DEFAULTS: dict[str, Any] = {
 }
 
 
-#: environment of every local Dask worker: one Numba thread per worker, so
-#: that n workers use n cores. Given to the workers, never set in this
-#: process: Numba refuses a changed NUMBA_NUM_THREADS once its threads run.
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
+#: environment of every local Dask worker: runs default to one Numba thread
+#: (``build.set_threads``), so that n workers use n cores. vrheo's own
+#: variable, given to the workers only: NUMBA_NUM_THREADS cannot be used,
+#: since a worker imports Numba before the Nanny sets its environment, and
+#: Numba refuses a changed NUMBA_NUM_THREADS once its threads run.
+WORKER_ENV = {"VRHEO_THREADS": "1"}
 
 
 def local_cluster(n_workers: int) -> Any:

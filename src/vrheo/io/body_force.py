@@ -69,6 +69,20 @@ def channel_gap(cfg: ExperimentConfig) -> tuple[float, float] | None:
     return free[0] if len(free) == 1 else None
 
 
+def couette_speed(cfg: ExperimentConfig) -> float | None:
+    """The relative x speed of the walls of a walled channel without a body
+    force or an imposed flow (Couette flow), or None when that is not the
+    set-up."""
+    f = cfg.flow
+    if cfg.body_force is not None or f.preset != "none" or f.field_file is not None:
+        return None
+    if f.nodal_velocities is not None or channel_gap(cfg) is None:
+        return None
+    vx = [w.velocity[0] for w in cfg.geometry.walls]
+    dv = max(vx) - min(vx)
+    return dv if dv > 0 else None
+
+
 def channel_width(cfg: ExperimentConfig) -> float:
     """The width across y over which the profile develops: the wall gap
     (``uniform``) or half the period (``reverse_poiseuille``)."""
