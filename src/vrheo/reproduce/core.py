@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -97,8 +98,9 @@ def run_points(
 ) -> dict[str, dict[str, Any]]:
     """Run every experiment mapping of ``points`` into ``out/points/<name>``
     (finished points are kept; interrupted ones resume); their results by
-    name (``{quantity: {value, error, ...}}``). Raises ``RuntimeError`` naming
-    the failed points."""
+    name (``{quantity: {value, error, ...}}``). A failed point (say, an
+    unstable run) gives ``{"failed": message}``: a result of the item, which
+    reports it, not an error of the suite."""
     from ..experiment.sweep import local_cluster, run_sweep_member
 
     folder = out / "points"
@@ -115,15 +117,16 @@ def run_points(
             rows = c.gather(futs)
     else:
         rows = [run_sweep_member(points[n], str(folder / n)) for n in names]
-    failed = [r for r in rows if r["status"] != "finished"]
-    if failed:
-        lines = "; ".join(f"{r['member']}: {r['error']}" for r in failed)
-        raise RuntimeError(f"points failed: {lines}")
-    return {n: r["results"] for n, r in zip(names, rows, strict=True)}
+    return {
+        n: r["results"] if r["status"] == "finished" else {"failed": r["error"]}
+        for n, r in zip(names, rows, strict=True)
+    }
 
 
 def value(results: dict[str, Any], key: str) -> tuple[float, float | None]:
-    """``(value, error)`` of one reported quantity."""
+    """``(value, error)`` of one reported quantity (NaN for a failed point)."""
+    if "failed" in results:
+        return math.nan, math.nan
     q = results[key]
     return float(q["value"]), (None if q["error"] is None else float(q["error"]))
 

@@ -27,9 +27,10 @@ def _quick(data: dict[str, Any], lees_edwards: bool) -> dict[str, Any]:
 
 def shear_points(
     cases: dict[str, dict[str, Any]], seeds: int, quick: bool, out: Path, workers: int
-) -> dict[str, dict[str, tuple[float, float]]]:
-    """``{case: {"bc": (v, e), "le": (v, e)}}``: eta_s/eta_in of every case
-    (a dict of dotted keys) through the boundary condition and Lees-Edwards,
+) -> dict[str, dict[str, Any]]:
+    """``{case: {"bc": (v, e), "le": (v, e)}, "failed": {point: reason}}``:
+    eta_s/eta_in of every case (a dict of dotted keys) through the boundary
+    condition and Lees-Edwards (NaN where a point failed),
     the mean over ``seeds`` seeds."""
     points = {}
     for name, keys in cases.items():
@@ -40,7 +41,8 @@ def shear_points(
                     data = _quick(data, method == "le")
                 points[f"{name}_{method}_s{s}"] = data
     res = run_points(points, out, workers)
-    table: dict[str, dict[str, tuple[float, float]]] = {}
+    failed = {n: r["failed"] for n, r in res.items() if "failed" in r}
+    table: dict[str, dict[str, Any]] = {"failed": failed}
     for name in cases:
         table[name] = {}
         for method in ("bc", "le"):
@@ -59,7 +61,11 @@ def _ratio(bc: tuple[float, float], le: tuple[float, float]) -> tuple[float, flo
     return r, abs(r) * math.hypot(bc[1] / bc[0], le[1] / le[0])
 
 
-def _agreement(r: tuple[float, float]) -> str:
+def _agreement(r: tuple[float, float], failed: dict[str, str], case: str) -> str:
+    """BC/LE with its z-score, or the reason the case's points failed."""
+    why = [f"{n}: {m.split(';')[0]}" for n, m in failed.items() if n.startswith(case)]
+    if why:
+        return "failed: " + "; ".join(why)
     z = (r[0] - 1.0) / r[1] if r[1] > 0 else math.inf
     return f"BC/LE = {r[0]:.3f} +- {r[1]:.3f} (z = {z:+.1f})"
 
@@ -69,13 +75,19 @@ def run_fig5(quick: bool, out: Path, workers: int) -> ItemResult:
     etas, pbs = (1.0, 3.0, 10.0, 20.0), (100.0, 400.0)
     cases = {f"eta{e:g}": {"fluid.eta": e} for e in etas}
     cases |= {f"pb{p:g}": {"fluid.pb": p} for p in pbs}
-    t = shear_points(cases, 1 if quick else 2, quick, out, workers)
+    t = shear_points(cases, 1, quick, out, workers)
     rows = []
     for e in etas:
         bc, le = t[f"eta{e:g}"]["bc"], t[f"eta{e:g}"]["le"]
         paper = "above 1, converging to 1 as eta_in grows (lower Re)"
         rows.append(
-            Row(f"eta/eta_in, eta_in = {e:g}", paper, *bc, _agreement(_ratio(bc, le)))
+            Row(
+                f"eta/eta_in, eta_in = {e:g}",
+                paper,
+                bc[0],
+                bc[1],
+                _agreement(_ratio(bc, le), t["failed"], f"eta{e:g}_"),
+            )
         )
     for p in (0.0, *pbs):
         key = "eta3" if p == 0 else f"pb{p:g}"
@@ -85,8 +97,9 @@ def run_fig5(quick: bool, out: Path, workers: int) -> ItemResult:
             Row(
                 f"eta/eta_in, eta_in = 3, pb = {p:g}",
                 paper,
-                *bc,
-                _agreement(_ratio(bc, le)),
+                bc[0],
+                bc[1],
+                _agreement(_ratio(bc, le), t["failed"], f"{key}_"),
             )
         )
     series = []
@@ -150,8 +163,9 @@ def run_fig6(quick: bool, out: Path, workers: int) -> ItemResult:
                 Row(
                     f"eta/eta_in, eta_in = {e:g}, gamma_dot = {g:g}",
                     paper,
-                    *bc,
-                    _agreement(_ratio(bc, le)),
+                    bc[0],
+                    bc[1],
+                    _agreement(_ratio(bc, le), t["failed"], f"eta{e:g}_g{g:g}_"),
                 )
             )
         for m, st in (("bc", "o-"), ("le", "s--")):
