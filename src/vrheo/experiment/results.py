@@ -192,13 +192,31 @@ def _state_results(t: ResultTable, prod: dict[str, np.ndarray], D: int, su: str)
             )
 
 
+def _channel_bins(exp: Experiment) -> np.ndarray:
+    """Mask of the profile bins more than h/2 from the wall faces of a
+    walled channel."""
+    from ..io.body_force import channel_gap
+
+    cfg, y = exp.cfg, exp.recorder.slabs.centres
+    y_lo, y_hi = channel_gap(cfg) or (0.0, float(exp.sim.L[1]))
+    return (y > y_lo + 0.5 * cfg.h) & (y < y_hi - 0.5 * cfg.h)
+
+
+def _put_viscosity(
+    t: ResultTable, name: str, eta: MeanWithError, exp: Experiment, vu: str,
+    doc: str, what: str,
+) -> None:  # fmt: skip
+    """``name`` and ``name_over_eta`` (over the input eta)."""
+    t.put(name, eta, vu, doc)
+    ratio = eta.scaled(1.0 / exp.cfg.fluid.eta)
+    t.put(f"{name}_over_eta", ratio, "1", f"{what} over the input eta")
+
+
 def body_force_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithError:
     """The viscosity fitted to the velocity profile of a ``[body_force]``
     channel, from the profile blocks (docs/theory.md section 10): a free
     parabola between the walls (``uniform``; bins half a kernel off the wall
     faces) or the reverse-Poiseuille shape over the period."""
-    from ..io.body_force import channel_gap
-
     cfg, sl = exp.cfg, exp.recorder.slabs
     bf = cfg.body_force
     assert bf is not None
@@ -210,20 +228,12 @@ def body_force_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithErro
         eta, _ = rh.reverse_poiseuille_viscosity(edges, vx, L_y, bf.g, rho, blocks=True)
         how = "reverse-Poiseuille profile fit"
     else:
-        y_lo, y_hi = channel_gap(cfg) or (0.0, float(exp.sim.L[1]))
-        half = 0.5 * cfg.h
-        inner = (y > y_lo + half) & (y < y_hi - half)
+        inner = _channel_bins(exp)
         rho = float(np.mean(sl.mass_density[inner]))
         eta, _ = rh.poiseuille_viscosity(y[inner], vx[:, inner], bf.g, rho)
         how = "parabola fit between the walls"
     doc = f"viscosity of the body-force channel flow ({how}, {len(vx)} blocks)"
-    t.put("eta_poiseuille", eta, vu, doc)
-    t.put(
-        "eta_poiseuille_over_eta",
-        eta.scaled(1.0 / cfg.fluid.eta),
-        "1",
-        "fitted channel viscosity over the input eta",
-    )
+    _put_viscosity(t, "eta_poiseuille", eta, exp, vu, doc, "fitted channel viscosity")
     return eta
 
 
@@ -233,12 +243,8 @@ def couette_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithError:
     bins more than h/2 from the walls and their mean shear stress,
     ``eta = sigma_xy / (dv_x/dy)``; the mean and error over the blocks
     (docs/theory.md section 10)."""
-    from ..io.body_force import channel_gap
-
     cfg, sl = exp.cfg, exp.recorder.slabs
-    y_lo, y_hi = channel_gap(cfg) or (0.0, float(exp.sim.L[1]))
-    y = sl.centres
-    inner = (y > y_lo + 0.5 * cfg.h) & (y < y_hi - 0.5 * cfg.h)
+    y, inner = sl.centres, _channel_bins(exp)
     blocks = sl.block_estimates(cfg.measurement.random_stress)
     vx = blocks["velocity"][:, inner, 0]
     sxy = blocks["stress_total"][:, inner, 0, 1].mean(axis=1)
@@ -247,13 +253,8 @@ def couette_results(t: ResultTable, exp: Experiment, vu: str) -> MeanWithError:
     eta = rh.block_mean(sxy / rates)
     doc = "walled Couette viscosity sigma_xy / (dv_x/dy) over the channel"
     t.put("gamma_dot_couette", slope, "1/time", "fitted shear rate of the channel")
-    t.put("eta_couette", eta, vu, f"{doc} ({len(vx)} blocks)")
-    t.put(
-        "eta_couette_over_eta",
-        eta.scaled(1.0 / cfg.fluid.eta),
-        "1",
-        "walled Couette viscosity over the input eta",
-    )
+    doc = f"{doc} ({len(vx)} blocks)"
+    _put_viscosity(t, "eta_couette", eta, exp, vu, doc, "walled Couette viscosity")
     return eta
 
 

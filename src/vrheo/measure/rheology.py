@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
-from .statistics import MeanWithError, mean_with_error, ratio_of
+from .statistics import MeanWithError, block_mean, mean_with_error, ratio_of
 
 Rate = float | MeanWithError
 
@@ -299,15 +299,6 @@ def reverse_poiseuille_viscosity(
     eta = rho * g / (2.0 * A.mean)
     sem = eta * A.sem / abs(A.mean)
     return MeanWithError(eta, sem, A.g, A.n_eff, A.t0, A.n), A
-
-
-def block_mean(values: np.ndarray) -> MeanWithError:
-    """Mean and standard error of nearly independent block estimates
-    (``sd / sqrt(n)``, ``g = 1``)."""
-    a = np.asarray(values, dtype=np.float64)
-    n = a.shape[0]
-    sem = float(a.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
-    return MeanWithError(float(a.mean()), sem, 1.0, float(n), 0, n)
 
 
 def poiseuille_viscosity(

@@ -290,6 +290,15 @@ def _smaller(a: float, b: float) -> float:
     return min(known) if known else 0
 
 
+def block_mean(values: np.ndarray) -> MeanWithError:
+    """Mean and standard error of nearly independent block estimates or
+    replicas (``sd / sqrt(n)``, ``g = 1``)."""
+    a = np.asarray(values, dtype=np.float64)
+    n = a.shape[0]
+    sem = float(a.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    return MeanWithError(float(a.mean()), sem, 1.0, float(n), 0, n)
+
+
 def ratio_of(num: MeanWithError, den: MeanWithError) -> MeanWithError:
     """``num / den`` of two independent estimates, first-order error.
 

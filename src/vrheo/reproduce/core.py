@@ -176,10 +176,9 @@ def table_markdown(item: Item, rows: Sequence[Row], quick: bool) -> str:
 
 def mean_sem(values: Sequence[float]) -> tuple[float, float | None]:
     """Mean and standard error over replicas (None for one replica)."""
-    import math
-
     import numpy as np
 
-    a = np.asarray(values, dtype=float)
-    sem = float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else None
-    return float(a.mean()), sem
+    from ..measure.statistics import block_mean
+
+    m = block_mean(np.asarray(values, dtype=float))
+    return m.mean, (m.sem if m.n > 1 else None)
