@@ -217,8 +217,11 @@ class ClockedField(VelocityField):
 
     @property
     def gradient(self) -> np.ndarray:
-        """``a(t) L_0`` (linear base fields)."""
-        return self.amplitude(self.clock()) * np.asarray(self.base.gradient)  # type: ignore[attr-defined]
+        """``a(t) L_0`` (linear base fields only: a nonlinear field has no
+        single gradient)."""
+        if not isinstance(self.base, LinearFlow):
+            raise AttributeError(f"{type(self.base).__name__} has no uniform gradient")
+        return self.amplitude(self.clock()) * np.asarray(self.base.gradient)
 
 
 def _zero() -> float:

@@ -182,3 +182,34 @@ def mean_sem(values: Sequence[float]) -> tuple[float, float | None]:
 
     m = block_mean(np.asarray(values, dtype=float))
     return m.mean, (m.sem if m.n > 1 else None)
+
+
+def point_series(out: Path, point: str) -> dict[str, Any]:
+    """The time series of a point (``points/<point>/time_series.csv``;
+    empty when the point failed or wrote none)."""
+    from ..io.outputs import SERIES_NAME, read_time_series
+
+    path = out / "points" / point / SERIES_NAME
+    return read_time_series(path) if path.exists() else {}
+
+
+def stress_pdf(
+    out: Path, point: str, column: str, scale: float, start: int, bins: int = 30
+) -> dict[str, Any] | None:
+    """A panel series: the probability density of ``column / scale`` over a
+    point's samples after step ``start`` (paper Figs. 4b, 4d, 5, 6: the
+    distribution of the normalised core stress). None without samples."""
+    import numpy as np
+
+    ts = point_series(out, point)
+    if column not in ts:
+        return None
+    x = ts[column][ts["step"] > start] / scale
+    if x.size < 2:
+        return None
+    dens, edges = np.histogram(x, bins=bins, density=True)
+    return {
+        "x": (0.5 * (edges[1:] + edges[:-1])).tolist(),
+        "y": dens.tolist(),
+        "style": "-",
+    }
