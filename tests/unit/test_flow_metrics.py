@@ -107,3 +107,45 @@ def test_fit_linear_field_weights():
     G, v0, xr = fit_linear_field(x, v, np.array([1, 1, 1, 1, 0]), 2)
     assert G[0, 0] == pytest.approx(2.0)
     assert v0[0] == pytest.approx(2.0 * xr[0] + 1.0)
+
+
+def test_velocity_map_l2_stats_separate_a_bias_from_noise(rng):
+    """The velocity map's blocks: with a uniform bias b on top of unit noise,
+    the systematic part tends to |b| / ||v_bar|| and the noise part to the
+    independent-sample value; the curve against samples ends at the error."""
+    from vrheo.measure.profiles import VelocityMap
+
+    vm = VelocityMap(np.zeros(3), np.array([2.0, 2.0, 0.0]), 2, 0.5, 16, 25)
+    cen = vm.centres()
+    target = np.zeros_like(cen)
+    target[:, 0] = cen[:, 1] - 1.0  # shear-like field, ||v_bar|| of order 1
+    K = cen.shape[0]
+    bias = np.array([0.05, 0.0, 0.0])
+    for _ in range(400):  # one particle per bin and sample, unit noise
+        v = target + bias + np.pad(rng.normal(0.0, 1.0, (K, 2)), ((0, 0), (0, 1)))
+        vm.accumulate(cen, v, np.ones(K), np.ones(K, dtype=bool))
+    st = vm.l2_error_stats(target)
+    norm = np.sqrt((target[:, :2] ** 2).sum())
+    noise = np.sqrt(2 * K / 400) / norm
+    sys_ = np.sqrt(K) * 0.05 / norm
+    assert st["noise"] == pytest.approx(noise, rel=0.25)
+    assert st["systematic"] == pytest.approx(sys_, rel=0.3)
+    assert st["error"] == pytest.approx(np.hypot(noise, sys_), rel=0.15)
+    assert st["cumulative"][-1] == pytest.approx(st["error"], rel=1e-12)
+    assert st["cumulative_samples"] == [25 * (b + 1) for b in range(16)]
+    # the error falls with samples towards the systematic part
+    assert st["cumulative"][0] > 2 * st["cumulative"][-1]
+    assert 0 < st["stderr"] < 0.2 * st["error"]
+
+
+def test_velocity_map_last_block_takes_the_remainder(rng):
+    from vrheo.measure.profiles import VelocityMap
+
+    vm = VelocityMap(np.zeros(3), np.ones(3), 2, 0.5, 4, 3)
+    cen = vm.centres()
+    for _ in range(17):
+        vm.accumulate(cen, rng.normal(size=(4, 3)), np.ones(4), np.ones(4, dtype=bool))
+    np.testing.assert_allclose(vm.b_mass.sum(axis=0), vm.mass)
+    np.testing.assert_allclose(vm.b_mom.sum(axis=0), vm.mom)
+    st = vm.l2_error_stats(np.ones_like(cen))
+    assert st["cumulative_samples"] == [3, 6, 9, 17]

@@ -42,7 +42,7 @@ from .protocols import (
     green_kubo_sampler,
 )
 from .recorder import Recorder, TrajectoryOp
-from .results import MAIN_QUANTITY, experiment_results
+from .results import MAIN_QUANTITY, NOT_QUANTITIES, experiment_results
 
 if TYPE_CHECKING:
     from ..flow.fields import VelocityField
@@ -452,7 +452,8 @@ class Experiment:
         pd = require("pandas", "Experiment.results_table")
 
         res = self.results(include_performance=False)
-        res.pop("protocol", None)  # curves, not a quantity
+        for k in NOT_QUANTITIES[1:]:  # curves, not quantities
+            res.pop(k, None)
         return pd.DataFrame.from_dict(res, orient="index")
 
     # -- restart ------------------------------------------

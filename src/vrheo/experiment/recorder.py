@@ -170,7 +170,7 @@ class Recorder:
             bonded=bonded, start=self.start + 1, keep_series=False,
             blocks=profile_blocks[0], block_samples=profile_blocks[1],
         )  # fmt: skip
-        self.map = VelocityMap(self.lo, self.hi, dim, map_bin)
+        self.map = VelocityMap(self.lo, self.hi, dim, map_bin, *profile_blocks)
         self.tracer = bool(tracer)
         self.shape: TracerShape | None = None
         if self.tracer:
@@ -356,7 +356,7 @@ class Recorder:
         "b_mv2": "prof_block_ke",
         "b_stress": "prof_block_stress",
     }
-    _MAP_KEYS = ("count", "mass", "mom")
+    _MAP_KEYS = ("count", "mass", "mom", "b_mass", "b_mom")
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Arrays of the measurement state (for checkpoints)."""
@@ -370,6 +370,7 @@ class Recorder:
             d[f"meas/{keys[k]}"] = v
         for k in self._MAP_KEYS:
             d[f"meas/map_{k}"] = getattr(self.map, k)
+        d["meas/map_n_samples"] = np.array(self.map.n_samples, dtype=np.int64)
         if self.shape is not None:
             d.update(self.shape.state_dict())
         if self.chains is not None:
@@ -385,6 +386,7 @@ class Recorder:
         self.slabs.load_state_dict({k: d[f"meas/{name}"] for k, name in keys.items()})
         for k in self._MAP_KEYS:
             setattr(self.map, k, np.array(d[f"meas/map_{k}"], dtype=np.float64))
+        self.map.n_samples = int(d["meas/map_n_samples"])
         if self.shape is not None:
             self.shape.load_state_dict(d)
         if self.chains is not None:

@@ -13,6 +13,7 @@ steps are already discarded).
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
@@ -39,6 +40,13 @@ MAIN_QUANTITY = {
     "mixed": ("eta_principal_over_eta", "1"),
     "user": ("velocity_l2_error", "1"),
 }
+
+
+#: results entry of the L2 error against the number of samples: a curve,
+#: kept out of the quantities of results.json and of the results table
+L2_CURVE = "velocity_l2_by_samples"
+#: results entries that are not quantities
+NOT_QUANTITIES = ("performance", "protocol", L2_CURVE)
 
 
 class ResultTable(dict):
@@ -443,7 +451,6 @@ def flow_metrics(exp: Experiment) -> dict[str, Any]:
     G, _, _ = fit_linear_field(cen, np.nan_to_num(v), rec.map_count, D)
     assert exp.streaming is not None  # a boundary flow or Lees-Edwards
     target = exp.streaming(cen)
-    num = np.sqrt(np.sum((v[ok, :D] - target[ok, :D]) ** 2))
     den = np.sqrt(np.sum(target[ok, :D] ** 2))
     out: dict[str, Any] = {}
     L = exp.L
@@ -460,12 +467,41 @@ def flow_metrics(exp: Experiment) -> dict[str, Any]:
                     + ("" if exp.user_field else f" (imposed {L[a, b]:.6g})"),
                 }
     if den > 0:
-        out["velocity_l2_error"] = {
-            "value": float(num / den),
-            "error": float("nan"),
+        out.update(_l2_results(rec.map.l2_error_stats(target), int(rec.prof_samples)))
+    return out
+
+
+def _l2_results(st: dict[str, Any], n: int) -> dict[str, Any]:
+    """The velocity map's L2 error, its noise and systematic parts, and the
+    error against the number of samples (``velocity_l2_by_samples``, a curve
+    rather than a quantity)."""
+    where = "over the map bins (edge ~h/2) of the measured region"
+    docs = {
+        "velocity_l2_error": f"||v - v_bar||_2 / ||v_bar||_2 {where} "
+        "(error: jackknife over blocks)",
+        "velocity_l2_noise": "the part of velocity_l2_error expected from "
+        "the thermal scatter of the bin means alone",
+        "velocity_l2_systematic": "sqrt(E^2 - noise^2): the part of the L2 "
+        "error that more samples would not remove",
+    }
+    vals = {
+        "velocity_l2_error": (st["error"], st["stderr"]),
+        "velocity_l2_noise": (st["noise"], math.nan),
+        "velocity_l2_systematic": (st["systematic"], math.nan),
+    }
+    out: dict[str, Any] = {
+        k: {
+            "value": float(v),
+            "error": float(e),
             "unit": "1",
-            "n_samples": int(rec.prof_samples),
-            "description": "||v - v_bar||_2 / ||v_bar||_2 over the map bins "
-            "(edge ~h/2) of the measured region",
+            "n_samples": n,
+            "description": docs[k],
+        }
+        for k, (v, e) in vals.items()
+    }
+    if st["cumulative"]:
+        out[L2_CURVE] = {
+            "n_samples": st["cumulative_samples"],
+            "velocity_l2_error": [float(x) for x in st["cumulative"]],
         }
     return out

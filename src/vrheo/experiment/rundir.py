@@ -20,6 +20,7 @@ from ..io.lock import LOCK_NAME, FolderInUse, FolderLock
 from ..io.schema import ExperimentConfig
 from ..measure.stress import PART_NAMES
 from .core import Experiment, Progress
+from .results import L2_CURVE, NOT_QUANTITIES
 
 log = logging.getLogger(__name__)
 
@@ -90,14 +91,14 @@ def _write_outputs(exp: Experiment, run_dir, final: bool) -> dict[str, Any]:
         "time": exp.sim.state.time,
         "dt": exp.sim.dt,
         "main_quantity": main,
-        "results": {
-            k: v for k, v in res.items() if k not in ("performance", "protocol")
-        },
+        "results": {k: v for k, v in res.items() if k not in NOT_QUANTITIES},
         "performance": res.get("performance", {}),
         "derived": exp.derived.as_dict(),
     }
     if exp.chains is not None:
         payload["chains"] = exp.chain_summary()
+    if L2_CURVE in res:  # the core velocity error against the samples
+        payload[L2_CURVE] = res[L2_CURVE]
     if "protocol" in res:  # time-dependent protocols and Green-Kubo
         payload["protocol"] = res["protocol"]
     if cfg.units is not None:

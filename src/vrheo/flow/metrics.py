@@ -275,57 +275,25 @@ class FlowFieldSampler:
         return v if flat else self._grid(v)
 
     def _error(self, count: np.ndarray, sum_v: np.ndarray) -> float:
-        ok = count > 0
-        v = sum_v[ok, : self.dim] / count[ok, None]
-        vt = self.field(self.centres[ok])[:, : self.dim]
-        den = float(np.sum(vt * vt))
-        if den == 0.0:
-            return math.inf
-        return math.sqrt(float(np.sum((v - vt) ** 2)) / den)
+        vt = self.field(self.centres)
+        return relative_l2_error(count, sum_v, vt, self.dim)
 
     def l2_error(self) -> float:
         """Relative L2 error ``||v - v_bar||_2 / ||v_bar||_2`` over non-empty bins."""
         return self._error(self.count, self.sum_v)
 
     def error_stats(self) -> dict[str, float]:
-        """The L2 error with its statistical error and its thermal-noise part.
-
-        Returns a dict: ``error`` (all samples), ``stderr`` (jackknife over the
-        completed blocks, NaN with < 2 blocks), ``noise`` (the relative error
-        expected from the block-to-block scatter of the bin means alone:
-        ``[sum_k var(v_k)]^{1/2} / ||v_bar||``), ``systematic``
-        (``sqrt(max(error^2 - noise^2, 0))``), ``n_samples``, ``n_blocks``.
-        """
-        err = self.l2_error()
+        """The L2 error with its statistical error and its thermal-noise part
+        (:func:`l2_error_stats` over the completed blocks; the error itself
+        from all samples): ``error``, ``stderr``, ``noise``, ``systematic``,
+        ``n_samples``, ``n_blocks``."""
         nb = len(self._blocks)
-        out = {
-            "error": err,
-            "stderr": math.nan,
-            "noise": math.nan,
-            "systematic": math.nan,
-            "n_samples": float(self.n_samples),
-            "n_blocks": float(nb),
-        }
-        if nb < 2:
-            return out
-        counts = np.array([b[0] for b in self._blocks])
-        sums = np.array([b[1] for b in self._blocks])
-        tot_c = counts.sum(axis=0)
-        tot_s = sums.sum(axis=0)
-        jk = np.array(
-            [self._error(tot_c - counts[b], tot_s - sums[b]) for b in range(nb)]
-        )
-        out["stderr"] = float(math.sqrt((nb - 1) / nb * np.sum((jk - jk.mean()) ** 2)))
-        # variance of each bin's mean from the scatter of the block means
-        ok = np.all(counts > 0, axis=0)
-        bm = sums[:, ok, : self.dim] / counts[:, ok, None]
-        var = bm.var(axis=0, ddof=1) / nb
-        vt = self.field(self.centres[ok])[:, : self.dim]
-        den = float(np.sum(vt * vt))
-        if den > 0:
-            noise = math.sqrt(float(var.sum()) / den)
-            out["noise"] = noise
-            out["systematic"] = math.sqrt(max(err * err - noise * noise, 0.0))
+        counts = np.array([b[0] for b in self._blocks]).reshape(nb, -1)
+        sums = np.array([b[1] for b in self._blocks]).reshape(nb, -1, 3)
+        vt = self.field(self.centres)
+        out = l2_error_stats(self.count, self.sum_v, counts, sums, vt, self.dim)
+        out.pop("cumulative")
+        out["n_samples"] = float(self.n_samples)
         return out
 
     def temperature_map(self, flat: bool = False) -> np.ndarray:
@@ -413,3 +381,78 @@ class FlowFieldSampler:
             "L_measured": fit["L"].tolist(),
             "L_stderr": fit["stderr"].tolist(),
         }
+
+
+def relative_l2_error(
+    weight: np.ndarray, total: np.ndarray, target: np.ndarray, dim: int
+) -> float:
+    """``E = ||v - v_bar||_2 / ||v_bar||_2`` of the binned mean ``v_k =
+    total_k / weight_k`` (counts and velocity sums, or masses and momenta)
+    against ``target`` (K, 3) at the bin centres, over the non-empty bins
+    (docs/theory.md section 11, item 13); inf when ``v_bar`` vanishes there."""
+    ok = weight > 0
+    v = total[ok, :dim] / weight[ok, None]
+    vt = target[ok, :dim]
+    den = float(np.sum(vt * vt))
+    if den == 0.0:
+        return math.inf
+    return math.sqrt(float(np.sum((v - vt) ** 2)) / den)
+
+
+def l2_error_stats(
+    weight: np.ndarray,
+    total: np.ndarray,
+    block_weight: np.ndarray,
+    block_total: np.ndarray,
+    target: np.ndarray,
+    dim: int,
+) -> dict:
+    """The relative L2 error of a binned velocity field with its errors.
+
+    ``weight`` (K,) and ``total`` (K, 3) are the accumulated bin weights and
+    weighted velocity sums (all samples); ``block_weight`` (B, K) and
+    ``block_total`` (B, K, 3) the same per block of consecutive samples.
+    Returns ``error`` (:func:`relative_l2_error` of the totals), ``stderr``
+    (jackknife over the blocks, NaN with < 2), ``noise`` (the error expected
+    from the block-to-block scatter of the bin means alone,
+    ``[sum_k var(v_k)]^{1/2} / ||v_bar||`` over the bins filled in every
+    block), ``systematic`` (``sqrt(max(E^2 - noise^2, 0))``: the part of
+    ``E`` that more samples would not remove), ``n_blocks`` and
+    ``cumulative`` (E after the first 1, 2, ..., B blocks: the error against
+    the number of samples, paper Figs. 3c and 8).
+    """
+    err = relative_l2_error(weight, total, target, dim)
+    nb = int(block_weight.shape[0])
+    out = {
+        "error": err,
+        "stderr": math.nan,
+        "noise": math.nan,
+        "systematic": math.nan,
+        "n_blocks": float(nb),
+        "cumulative": [],
+    }
+    if nb == 0:
+        return out
+    cw, ct = np.cumsum(block_weight, axis=0), np.cumsum(block_total, axis=0)
+    out["cumulative"] = [
+        relative_l2_error(cw[b], ct[b], target, dim) for b in range(nb)
+    ]
+    if nb < 2:
+        return out
+    tot_w, tot_t = cw[-1], ct[-1]
+    rest_w, rest_t = tot_w[None] - block_weight, tot_t[None] - block_total
+    jk = np.array(
+        [relative_l2_error(rest_w[b], rest_t[b], target, dim) for b in range(nb)]
+    )
+    out["stderr"] = float(math.sqrt((nb - 1) / nb * np.sum((jk - jk.mean()) ** 2)))
+    # variance of each bin's mean from the scatter of the block means
+    ok = np.all(block_weight > 0, axis=0)
+    bm = block_total[:, ok, :dim] / block_weight[:, ok, None]
+    var = bm.var(axis=0, ddof=1) / nb
+    vt = target[ok, :dim]
+    den = float(np.sum(vt * vt))
+    if den > 0:
+        noise = math.sqrt(float(var.sum()) / den)
+        out["noise"] = noise
+        out["systematic"] = math.sqrt(max(err * err - noise * noise, 0.0))
+    return out

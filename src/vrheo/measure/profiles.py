@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError
+from ..flow.metrics import l2_error_stats
 from .stress import (
     N_PARTS,
     BinGrid,
@@ -344,9 +345,23 @@ class VelocityMap:
     gradient to it and measures the relative L2 error against the target
     field (docs/theory.md section 11, item 13). Bins tile the region:
     ``shape = max(1, rint((hi - lo) / bin_size))`` per axis, C order.
+
+    With ``blocks > 0`` it also keeps the masses and momenta of ``blocks``
+    consecutive blocks of ``block_samples`` samples (the last block takes
+    any samples beyond), from which the L2 error gets its jackknife error,
+    its thermal-noise part and its value against the number of samples
+    (:meth:`l2_error_stats`).
     """
 
-    def __init__(self, lo: np.ndarray, hi: np.ndarray, dim: int, bin_size: float):
+    def __init__(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        dim: int,
+        bin_size: float,
+        blocks: int = 0,
+        block_samples: int = 1,
+    ):
         self.dim = int(dim)
         self.lo = np.asarray(lo, dtype=np.float64)
         self.hi = np.asarray(hi, dtype=np.float64)
@@ -356,6 +371,11 @@ class VelocityMap:
         self.count = np.zeros(n)
         self.mass = np.zeros(n)
         self.mom = np.zeros((n, 3))
+        self.blocks = int(blocks)
+        self.block_samples = max(1, int(block_samples))
+        self.n_samples = 0
+        self.b_mass = np.zeros((self.blocks, n))
+        self.b_mom = np.zeros((self.blocks, n, 3))
 
     def accumulate(
         self, pos: np.ndarray, vel: np.ndarray, mass: np.ndarray, rows: np.ndarray
@@ -369,9 +389,17 @@ class VelocityMap:
         m = mass[rows]
         v = vel[rows]
         self.count += np.bincount(flat, minlength=n)
-        self.mass += np.bincount(flat, weights=m, minlength=n)
+        bm = np.bincount(flat, weights=m, minlength=n)
+        self.mass += bm
+        b = min(self.n_samples // self.block_samples, self.blocks - 1)
+        if b >= 0:
+            self.b_mass[b] += bm
         for c in range(3):
-            self.mom[:, c] += np.bincount(flat, weights=m * v[:, c], minlength=n)
+            mv = np.bincount(flat, weights=m * v[:, c], minlength=n)
+            self.mom[:, c] += mv
+            if b >= 0:
+                self.b_mom[b, :, c] += mv
+        self.n_samples += 1
 
     def centres(self) -> np.ndarray:
         """(K, 3) bin centres (C order of ``shape``)."""
@@ -390,3 +418,19 @@ class VelocityMap:
         """(K, 3) time-mean velocity per bin (NaN where empty)."""
         with np.errstate(invalid="ignore", divide="ignore"):
             return self.mom / self.mass[:, None]
+
+    def l2_error_stats(self, target: np.ndarray) -> dict:
+        """The relative L2 error against ``target`` (K, 3) at the bin centres
+        with its jackknife error, noise and systematic parts and its value
+        after each block (``vrheo.flow.metrics.l2_error_stats``), plus
+        ``block_samples`` (the samples in each of the cumulative points)."""
+        nb = min(self.blocks, -(-self.n_samples // self.block_samples))
+        out = l2_error_stats(
+            self.mass, self.mom, self.b_mass[:nb], self.b_mom[:nb], target, self.dim
+        )
+        out["cumulative_samples"] = [
+            min((b + 1) * self.block_samples, self.n_samples) for b in range(nb)
+        ]
+        if nb:  # the last block takes any samples beyond
+            out["cumulative_samples"][-1] = self.n_samples
+        return out

@@ -8,11 +8,21 @@ several seeds: the update period N_u (steps at dt = 1e-4) that keeps
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
-from .core import Item, ItemResult, Row, base_config, mean_sem, with_keys
+from .core import (
+    Item,
+    ItemResult,
+    Row,
+    base_config,
+    mean_sem,
+    run_points,
+    value,
+    with_keys,
+)
 
 BASE = "fig3a_velocity_decay.toml"
 #: (eta, rho0) of the paper's curves
@@ -83,3 +93,158 @@ def run_fig3a(quick: bool, out: Path, workers: int) -> ItemResult:
 
 
 ITEM = Item("fig3a", "Fig. 3a", "velocity decay and update period N_u", BASE, run_fig3a)
+
+
+# -- Figs. 3b, 3c and 8: the update period in planar extension, the core error
+PLANAR, SHEAR = "planar_bc.toml", "shear_bc.toml"
+N_US = (1, 5, 10, 20, 50)
+#: the two update periods whose error curves are plotted (paper Fig. 3c)
+CURVES = (10, 50)
+PAPER_L2 = 1e-2
+
+
+def _bc_points(quick: bool) -> dict[str, dict]:
+    """Planar extension at eta 3, rho0 0.9 for each N_u (Fig. 3b-c) and the
+    paper's shear and extension at N_u = 10, rho0 = 1 (Fig. 8)."""
+    run = (
+        {"run.steps": 200, "measurement.equilibration": 50}
+        if quick
+        else {"run.steps": 32000, "measurement.equilibration": 2000}
+    )
+    small = {"geometry.l": 3.2, "geometry.l_0": 1.6} if quick else {}
+    planar, shear = base_config(PLANAR), base_config(SHEAR)
+    pts = {
+        f"planar_rho0.9_nu{n}": with_keys(
+            planar, {**run, **small, "fluid.rho0": 0.9, "flow.N_u": n}
+        )
+        for n in N_US
+    }
+    pts["planar_rho1_nu10"] = with_keys(planar, {**run, **small})
+    pts["shear_rho1_nu10"] = with_keys(shear, {**run, **small})
+    return pts
+
+
+def _l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
+    """The core error of one point: total, systematic part, and the samples
+    that would bring the total to the paper's 1e-2."""
+    e, se = value(r, "velocity_l2_error")
+    sys_ = value(r, "velocity_l2_systematic")[0]
+    noise = value(r, "velocity_l2_noise")[0]
+    n = curve["n_samples"][-1] if curve else math.nan
+    rows = [
+        Row(
+            f"{label}: core L2 velocity error",
+            "~1e-2",
+            e,
+            se,
+            f"thermal noise {noise:.3g} of it, after {n:g} samples",
+        ),
+        Row(
+            f"{label}: systematic part sqrt(E^2 - noise^2)",
+            "~1e-2",
+            sys_,
+            None,
+            "agrees" if sys_ <= 2 * PAPER_L2 else "above 2e-2",
+        ),
+    ]
+    if sys_ < PAPER_L2:  # the noise falls as 1/sqrt(samples)
+        need = n * noise**2 / (PAPER_L2**2 - sys_**2)
+        rows.append(
+            Row(
+                f"{label}: samples for a total error of 1e-2",
+                "(not stated)",
+                need,
+                None,
+                "the thermal noise falls as 1/sqrt(samples)",
+            )
+        )
+    return rows
+
+
+def run_fig3bc(quick: bool, out: Path, workers: int) -> ItemResult:
+    """eta_E/(4 eta_in) and the core rate against N_u; the core L2 error
+    against the number of samples (Figs. 3b, 3c, 8)."""
+    import json
+
+    from ..experiment.results import L2_CURVE
+
+    res = run_points(_bc_points(quick), out, workers)
+    eps = float(base_config(PLANAR)["flow"]["epsilon_dot"])
+
+    def curve(name: str) -> dict | None:
+        path = out / "points" / name / "results.json"
+        return json.loads(path.read_text()).get(L2_CURVE) if path.exists() else None
+
+    rows, eta, rate = [], [], []
+    for n in N_US:
+        r = res[f"planar_rho0.9_nu{n}"]
+        t = value(r, "trouton_input")
+        v = (t[0] / 4, None if t[1] is None else t[1] / 4)
+        eta.append(v)
+        lxx = value(r, "L_xx_measured")[0] if "L_xx_measured" in r else math.nan
+        rate.append(lxx / eps)
+        rows.append(
+            Row(
+                f"b: eta_E/(4 eta_in), rho0 = 0.9, N_u = {n}",
+                "~1.1 (potential part at rho0 = 0.9), falling for rare updates",
+                v[0],
+                v[1],
+                f"core rate L_xx/eps_dot = {lxx / eps:.3f}",
+            )
+        )
+    curves = []
+    for name, label in (
+        *((f"planar_rho0.9_nu{n}", f"extension, rho0 0.9, N_u {n}") for n in CURVES),
+        ("planar_rho1_nu10", "extension, rho0 1, N_u 10 (Fig. 8b)"),
+        ("shear_rho1_nu10", "shear, rho0 1, N_u 10 (Fig. 8a)"),
+    ):
+        c = curve(name)
+        rows += _l2_rows(label, res[name], c)
+        if c:
+            curves.append(
+                {
+                    "label": label,
+                    "x": c["n_samples"],
+                    "y": c["velocity_l2_error"],
+                    "style": "o-",
+                }
+            )
+    nus = list(N_US)
+    panels = [
+        {
+            "title": "b: eta_E/(4 eta_in) against N_u (rho0 0.9)",
+            "xlabel": "N_u",
+            "ylabel": "eta_E / (4 eta_in)",
+            "xlog": True,
+            "hlines": [[1.0, "input"]],
+            "series": [
+                {
+                    "label": "BC",
+                    "x": nus,
+                    "y": [v for v, _ in eta],
+                    "yerr": [e for _, e in eta],
+                    "style": "o-",
+                },
+                {"label": "core L_xx / eps_dot", "x": nus, "y": rate, "style": "s--"},
+            ],
+        },
+        {
+            "title": "c / 8: core L2 error against samples",
+            "xlabel": "samples",
+            "ylabel": "||v - v_bar|| / ||v_bar||",
+            "xlog": True,
+            "ylog": True,
+            "series": curves,
+            "hlines": [[PAPER_L2, "paper ~1e-2"]],
+        },
+    ]
+    return ItemResult(rows, panels, {"eta": eta, "rate": rate})
+
+
+ITEM_BC = Item(
+    "fig3bc",
+    "Figs. 3b, 3c, 8",
+    "update period in extension; core velocity error against samples",
+    PLANAR,
+    run_fig3bc,
+)
