@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .core import Item, ItemResult, write_item
+from .extension import FIG7, STAGNATION
 from .fig3 import ITEM as FIG3A
 from .fig3 import ITEM_BC as FIG3BC
 from .fig4 import ITEM as FIG4
@@ -17,7 +18,9 @@ from .fig9 import ITEM as FIG9
 from .shear import FIG5, FIG6
 
 #: every item, by name
-ITEMS: dict[str, Item] = {i.name: i for i in (FIG3A, FIG3BC, FIG4, FIG5, FIG6, FIG9)}
+ITEMS: dict[str, Item] = {
+    i.name: i for i in (FIG3A, FIG3BC, FIG4, FIG5, FIG6, FIG7, FIG9, STAGNATION)
+}
 
 
 def run_item(name: str, out: Path, quick: bool = False, workers: int = 1) -> ItemResult:
