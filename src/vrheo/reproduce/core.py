@@ -213,3 +213,54 @@ def stress_pdf(
         "y": dens.tolist(),
         "style": "-",
     }
+
+
+#: the paper's core velocity error (its Figs. 3c, 8, 9: "of order 1e-2")
+PAPER_L2 = 1e-2
+
+
+def l2_curve(out: Path, point: str) -> dict[str, Any] | None:
+    """A point's core L2 error against the number of samples (results.json
+    ``velocity_l2_by_samples``), None when absent."""
+    from ..experiment.results import L2_CURVE
+
+    path = out / "points" / point / "results.json"
+    return json.loads(path.read_text()).get(L2_CURVE) if path.exists() else None
+
+
+def l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
+    """The core error of one point: total, systematic part, and (when the
+    systematic part is below it) the samples that would bring the total to
+    the paper's 1e-2. ``curve``: the point's :func:`l2_curve`."""
+    e, se = value(r, "velocity_l2_error")
+    sys_ = value(r, "velocity_l2_systematic")[0]
+    noise = value(r, "velocity_l2_noise")[0]
+    n = curve["n_samples"][-1] if curve else math.nan
+    rows = [
+        Row(
+            f"{label}: core L2 velocity error",
+            "~1e-2",
+            e,
+            se,
+            f"thermal noise {noise:.3g} of it, after {n:g} samples",
+        ),
+        Row(
+            f"{label}: systematic part sqrt(E^2 - noise^2)",
+            "~1e-2",
+            sys_,
+            None,
+            "agrees" if sys_ <= 2 * PAPER_L2 else "above 2e-2",
+        ),
+    ]
+    if sys_ < PAPER_L2:  # the noise falls as 1/sqrt(samples)
+        need = n * noise**2 / (PAPER_L2**2 - sys_**2)
+        rows.append(
+            Row(
+                f"{label}: samples for a total error of 1e-2",
+                "(not stated)",
+                need,
+                None,
+                "the thermal noise falls as 1/sqrt(samples)",
+            )
+        )
+    return rows

@@ -14,10 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from .core import (
+    PAPER_L2,
     Item,
     ItemResult,
     Row,
     base_config,
+    l2_curve,
+    l2_rows,
     mean_sem,
     run_points,
     value,
@@ -100,7 +103,6 @@ PLANAR, SHEAR = "planar_bc.toml", "shear_bc.toml"
 N_US = (1, 5, 10, 20, 50)
 #: the two update periods whose error curves are plotted (paper Fig. 3c)
 CURVES = (10, 50)
-PAPER_L2 = 1e-2
 
 
 def _bc_points(quick: bool) -> dict[str, dict]:
@@ -124,56 +126,11 @@ def _bc_points(quick: bool) -> dict[str, dict]:
     return pts
 
 
-def _l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
-    """The core error of one point: total, systematic part, and the samples
-    that would bring the total to the paper's 1e-2."""
-    e, se = value(r, "velocity_l2_error")
-    sys_ = value(r, "velocity_l2_systematic")[0]
-    noise = value(r, "velocity_l2_noise")[0]
-    n = curve["n_samples"][-1] if curve else math.nan
-    rows = [
-        Row(
-            f"{label}: core L2 velocity error",
-            "~1e-2",
-            e,
-            se,
-            f"thermal noise {noise:.3g} of it, after {n:g} samples",
-        ),
-        Row(
-            f"{label}: systematic part sqrt(E^2 - noise^2)",
-            "~1e-2",
-            sys_,
-            None,
-            "agrees" if sys_ <= 2 * PAPER_L2 else "above 2e-2",
-        ),
-    ]
-    if sys_ < PAPER_L2:  # the noise falls as 1/sqrt(samples)
-        need = n * noise**2 / (PAPER_L2**2 - sys_**2)
-        rows.append(
-            Row(
-                f"{label}: samples for a total error of 1e-2",
-                "(not stated)",
-                need,
-                None,
-                "the thermal noise falls as 1/sqrt(samples)",
-            )
-        )
-    return rows
-
-
 def run_fig3bc(quick: bool, out: Path, workers: int) -> ItemResult:
     """eta_E/(4 eta_in) and the core rate against N_u; the core L2 error
     against the number of samples (Figs. 3b, 3c, 8)."""
-    import json
-
-    from ..experiment.results import L2_CURVE
-
     res = run_points(_bc_points(quick), out, workers)
     eps = float(base_config(PLANAR)["flow"]["epsilon_dot"])
-
-    def curve(name: str) -> dict | None:
-        path = out / "points" / name / "results.json"
-        return json.loads(path.read_text()).get(L2_CURVE) if path.exists() else None
 
     rows, eta, rate = [], [], []
     for n in N_US:
@@ -198,8 +155,8 @@ def run_fig3bc(quick: bool, out: Path, workers: int) -> ItemResult:
         ("planar_rho1_nu10", "extension, rho0 1, N_u 10 (Fig. 8b)"),
         ("shear_rho1_nu10", "shear, rho0 1, N_u 10 (Fig. 8a)"),
     ):
-        c = curve(name)
-        rows += _l2_rows(label, res[name], c)
+        c = l2_curve(out, name)
+        rows += l2_rows(label, res[name], c)
         if c:
             curves.append(
                 {

@@ -2,7 +2,8 @@
 
 Each flow ``L = [[eps, gamma_x], [gamma_y, -eps]]`` runs through the
 boundary condition; the item reports the core velocity error
-``||v - v_bar|| / ||v_bar||`` (the paper: of order 1e-2), the largest
+``||v - v_bar|| / ||v_bar||`` (the paper: of order 1e-2) with its
+systematic part (the thermal noise of the bin means removed), the largest
 deviation of the fitted core gradient from the imposed one, and
 ``(sigma_1 - sigma_2) / (4 lambda_E eta)`` against the fluid's own
 viscosity (1.041 eta_in, docs/validation.md).
@@ -14,7 +15,17 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
+from .core import (
+    Item,
+    ItemResult,
+    Row,
+    base_config,
+    l2_curve,
+    l2_rows,
+    run_points,
+    value,
+    with_keys,
+)
 
 BASE = "fig9_mixed_flow.toml"
 #: (eps_dot, gamma_x, gamma_y) of the flows
@@ -68,14 +79,8 @@ def run_fig9(quick: bool, out: Path, workers: int) -> ItemResult:
         data[_label(f)] = {"l2": err, "gradient_error": grad, "eta": [eta, e]}
         l2.append(err)
         ratio.append((eta, e))
+        rows += l2_rows(_label(f), r, l2_curve(out, f"flow{k}"))
         rows += [
-            Row(
-                f"{_label(f)}: core L2 velocity error",
-                "~1e-2",
-                err,
-                None,
-                "agrees" if err < 0.05 else "above 5e-2",
-            ),
             Row(
                 f"{_label(f)}: core gradient, max deviation / max |L|",
                 "consistent with the imposed field",
