@@ -32,3 +32,32 @@ def test_quick_variant_writes_table_and_figure(name, tmp_path):
     assert all(math.isfinite(r["value"]) for r in doc["rows"])
     assert (out / "figure.png").read_bytes()[:4] == b"\x89PNG"
     assert "| quantity | paper | vrheo | note |" in (out / "table.md").read_text()
+
+
+def test_buffer_overhead_definitions():
+    """docs/validation.md's N_0/N_core = 3.69 for l = 8h, l_0 = 3.75h; the
+    per-axis fraction is the one that spans the paper's 20-50 %."""
+    from vrheo.reproduce.fig4 import overhead
+
+    assert overhead(8.0, 3.75)["N0/N_core"] == pytest.approx(3.69, abs=0.005)
+    lo, hi = overhead(25.0, 3.75), overhead(4.0, 3.75)
+    assert 0.2 <= lo["2l0/L_total"] < hi["2l0/L_total"] <= 0.5
+    assert hi["N0/N_total"] > 0.5 and lo["N0/N_core"] > 0.5
+
+
+def test_droplet_models():
+    """Without diffusion the disc deforms as tanh(rate t); the diffusion fit
+    recovers D_s from a synthetic gyration history."""
+    import numpy as np
+
+    from vrheo.reproduce.extension import affine_diffusive_D, diffusion_fit
+
+    t = np.linspace(0.0, 2.0, 201)
+    np.testing.assert_allclose(affine_diffusive_D(t, 0.5, 0.16, 0.0), np.tanh(0.5 * t))
+    rate, ds, g0 = 0.5, 0.03, 0.16
+    k = ds / rate
+    gx = (g0 + k) * np.exp(2 * rate * t) - k
+    gy = (g0 - k) * np.exp(-2 * rate * t) + k
+    ts = {"time": t, "tracer_a": 2 * np.sqrt(gx), "tracer_b": 2 * np.sqrt(gy)}
+    assert diffusion_fit(ts, rate) == pytest.approx(ds, rel=1e-3)
+    assert affine_diffusive_D(t, rate, g0, ds)[-1] < np.tanh(rate * t[-1])
