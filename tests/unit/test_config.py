@@ -161,6 +161,9 @@ def test_dubious_settings_warn_with_reason():
         )
     )
     assert physics_warnings(quiet) == []
+    hot = validate_experiment(base(fluid={"kT": 400.0}))
+    (line,) = [x for x in physics_warnings(hot) if x.startswith("thermal speed")]
+    assert "sqrt(kT/m) = 100 is 1.2 of c = 80" in line
 
 
 def test_field_file_unreadable_and_wrong_shape(tmp_path):

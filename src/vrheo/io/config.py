@@ -623,6 +623,13 @@ def physics_warnings(cfg: ExperimentConfig) -> list[str]:
             "density variations ~ Ma^2 make the fluid visibly compressible; raise "
             "fluid.c or lower the rates"
         )
+    v_th = float(np.sqrt(fl.kT / cfg.mass))
+    if v_th / fl.c > 0.3:
+        out.append(
+            f"thermal speed sqrt(kT/m) = {v_th:.3g} is {v_th / fl.c:.2g} of c = "
+            f"{fl.c:g}: thermal density fluctuations ~ kT/(m c^2) = "
+            f"{(v_th / fl.c) ** 2:.2g} make the fluid compressible; raise fluid.c"
+        )
     imposes = flow.preset != "none" and flow.method == "boundary"
     if (
         fl.chains is not None
