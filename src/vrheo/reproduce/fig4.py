@@ -119,20 +119,28 @@ def _series(label: str, x: list, vals: list, style: str) -> dict[str, Any]:
     }
 
 
+def _shear_rate(r: dict[str, Any]) -> float:
+    """The core's fitted shear rate over the imposed one (NaN without it)."""
+    if "L_xy_measured" not in r:
+        return math.nan
+    return value(r, "L_xy_measured")[0] / float(base_config(SHEAR)["flow"]["gamma_dot"])
+
+
 def _shear_rows(plan, res, rows, panels, out: Path, start: int) -> None:
     """Panels a-d."""
     sa, pdf_b = [], []
     for lc in sorted({lc for lc, _ in plan["a"]}):
         pts = [(l0, _point("shear", lc, l0, 1.0)) for c, l0 in plan["a"] if c == lc]
         vals = [value(res[p], "eta_s_over_eta") for _, p in pts]
-        for (l0, _), v in zip(pts, vals, strict=True):
+        for (l0, p), v in zip(pts, vals, strict=True):
             rows.append(
                 Row(
                     f"a: eta/eta_in, l = {lc:g}h, l_0/l = {l0 / lc:.2g}",
                     "independent of l_0/l (shear works down to l_0/l ~ 0.1)",
                     v[0],
                     v[1],
-                    f"z = {_z(v, OWN_ETA):+.1f} against the fluid's own 1.041",
+                    f"z = {_z(v, OWN_ETA):+.1f} against the fluid's own 1.041; "
+                    f"core L_xy/gamma_dot = {_shear_rate(res[p]):.3f}",
                 )
             )
         sa.append(_series(f"l = {lc:g}h", [l0 / lc for l0, _ in pts], vals, "o-"))
@@ -144,14 +152,15 @@ def _shear_rows(plan, res, rows, panels, out: Path, start: int) -> None:
     for rho0, style in ((1.0, "o-"), (0.9, "s--")):
         pts = [(lc, _point("shear", lc, l0, rho0)) for lc, l0 in plan["c"]]
         vals = [value(res[p], "eta_s_over_eta") for _, p in pts]
-        for (lc, _), v in zip(pts, vals, strict=True):
+        for (lc, p), v in zip(pts, vals, strict=True):
             rows.append(
                 Row(
                     f"c: eta/eta_in, l = {lc:g}h, l_0/l = 0.4, rho0 = {rho0:g}",
                     "independent of core size; higher at rho0 = 0.9",
                     v[0],
                     v[1],
-                    f"z = {_z(v, OWN_ETA):+.1f} against 1.041 (rho0 = 1 fluid)",
+                    f"z = {_z(v, OWN_ETA):+.1f} against 1.041 (rho0 = 1 fluid); "
+                    f"core L_xy/gamma_dot = {_shear_rate(res[p]):.3f}",
                 )
             )
             s = stress_pdf(
@@ -191,31 +200,53 @@ def _panel(title: str, xlabel: str, ylabel: str, series: list) -> dict[str, Any]
     }
 
 
+def core_rate_ratio(r: dict[str, Any]) -> float:
+    """The core's measured extension rate over the imposed one,
+    ``(L_xx - L_yy) / 2 / eps_dot`` (1 when the shell imposes fully; NaN
+    without the fitted gradient)."""
+    if "L_xx_measured" not in r or "L_yy_measured" not in r:
+        return math.nan
+    eps = float(base_config(PLANAR)["flow"]["epsilon_dot"])
+    return 0.5 * (value(r, "L_xx_measured")[0] - value(r, "L_yy_measured")[0]) / eps
+
+
+def _trouton(r: dict[str, Any]) -> tuple[tuple, tuple]:
+    """``eta_E/eta_in`` against the imposed and against the core's rate."""
+    t = value(r, "trouton_input")
+    k = core_rate_ratio(r)
+    return t, (t[0] / k, None if t[1] is None else t[1] / k)
+
+
 def _trouton_rows(plan, res, rows, panels) -> None:
     """Panels e-f."""
     own4 = (4 * OWN_ETA[0], 4 * OWN_ETA[1])
-    ve = []
+    ve, vm = [], []
     for l_h, l0_h in plan["e"]:
-        v = value(res[_point("planar", l_h, l0_h, 1.0)], "trouton_input")
+        r = res[_point("planar", l_h, l0_h, 1.0)]
+        v, m = _trouton(r)
         ve.append(v)
+        vm.append(m)
         rows.append(
             Row(
                 f"e: eta_E/eta_in, l = {l_h:g}h, l_0 = {l0_h:g}h",
                 "4; buffers below 3h deviate",
                 v[0],
                 v[1],
-                f"z = {_z(v, own4):+.1f} against 4 x 1.041",
+                f"core rate {core_rate_ratio(r):.3f} of the imposed; against "
+                f"it {m[0]:.2f} (z = {_z(m, own4):+.1f} against 4 x 1.041)",
             )
         )
-    vi, vs = [], []
+    vi, vs, vf = [], [], []
     for l_h in plan["f"]:
-        t = value(res[_point("planar", l_h, 3.75, 1.0)], "trouton_input")
+        r = res[_point("planar", l_h, 3.75, 1.0)]
+        t, m = _trouton(r)
         s = value(res[_point("shear", l_h, 3.75, 1.0)], "eta_s_over_eta")
         ts = (
-            t[0] / s[0],
-            abs(t[0] / s[0]) * math.hypot((t[1] or 0) / t[0], (s[1] or 0) / s[0]),
+            m[0] / s[0],
+            abs(m[0] / s[0]) * math.hypot((m[1] or 0) / m[0], (s[1] or 0) / s[0]),
         )
         vi.append(t)
+        vf.append(m)
         vs.append(ts)
         rows.append(
             Row(
@@ -223,33 +254,39 @@ def _trouton_rows(plan, res, rows, panels) -> None:
                 "4 (~10 % above: potential part)",
                 t[0],
                 t[1],
-                f"z = {_z(t, own4):+.1f} against 4 x 1.041",
+                f"core rate {core_rate_ratio(r):.3f} of the imposed; against "
+                f"it {m[0]:.2f} (z = {_z(m, own4):+.1f} against 4 x 1.041)",
             )
         )
         rows.append(
             Row(
-                f"f: eta_E/eta_s (eta_s measured in the same box), l = {l_h:g}h",
+                f"f: eta_E/eta_s (core rate; eta_s measured in the same box), "
+                f"l = {l_h:g}h",
                 "4",
                 ts[0],
                 ts[1],
                 f"z = {_z(ts, (4.0, 0.0)):+.1f} against 4",
             )
         )
-    fx = list(plan["f"])
+    fx, ex = list(plan["f"]), [b for _, b in plan["e"]]
     panels += [
         _panel(
             f"e: Trouton ratio against buffer (l = {plan['e'][0][0]:g}h)",
             "l_0 / h",
             "Trouton eta_E/eta_in",
-            [_series("eta_E/eta_in", [b for _, b in plan["e"]], ve, "o-")],
+            [
+                _series("imposed rate", ex, ve, "o-"),
+                _series("core rate", ex, vm, "s--"),
+            ],
         ),
         _panel(
             "f: Trouton ratio against core (l_0 = 3.75h)",
             "l / h",
             "Trouton ratio",
             [
-                _series("eta_E/eta_in", fx, vi, "o-"),
-                _series("eta_E/eta_s", fx, vs, "s--"),
+                _series("eta_E/eta_in, imposed rate", fx, vi, "o-"),
+                _series("eta_E/eta_in, core rate", fx, vf, "s--"),
+                _series("eta_E/eta_s, core rate", fx, vs, "^:"),
             ],
         ),
     ]
