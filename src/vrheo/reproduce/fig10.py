@@ -10,7 +10,10 @@ reads the slab profiles across the face (``profiles.h5``) and reports the
 density and temperature next to the face against the core's bulk and the
 target ``kT``, the largest deviation across the core, and the normal
 velocity next to the face. The paper keeps the density fluctuations within
-5 %.
+5 %. With ``gsd`` installed each point also writes its trajectory every
+sample, from which the item counts the particles that cross the face
+between consecutive frames (inside the core's width): none can cross the
+wall, and across the open face the crossings up and down balance.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..extras import available
 from .core import Item, ItemResult, Row, base_config, mean_sem, run_points, with_keys
 
 CASES = {"closed wall": "wall_face.toml", "open face": "open_face.toml"}
@@ -35,6 +39,52 @@ def _profile(out: Path, point: str) -> dict[str, np.ndarray] | None:
     if not (available("h5py") and path.exists()):
         return None
     return read_profiles(path)[0]
+
+
+def face_crossings(out: Path, point: str, cfg: dict[str, Any]) -> dict:
+    """Crossings of the face (the core's bottom, ``y = l_0 + l_bc``) by
+    mobile particles inside the core's x range between consecutive frames
+    of ``trajectory.gsd`` after the equilibration: ``up``, ``down``
+    (counts), ``frames`` (frame pairs) and ``rate`` (crossings per unit face
+    length and unit time, both ways, at this frame spacing). Empty without
+    gsd or the file."""
+    from ..extras import available
+    from ..io.outputs import RESULTS_NAME, TRAJECTORY_NAME, read_json
+
+    folder = out / "points" / point
+    if not (available("gsd") and (folder / TRAJECTORY_NAME).exists()):
+        return {}
+    import gsd.hoomd
+
+    g, m = cfg["geometry"], cfg["measurement"]
+    L = g["l"] + 2 * g["l_bc"] + 2 * g["l_0"]
+    y_f = g["l_0"] + g["l_bc"] - 0.5 * L  # box-centred coordinates
+    x_lo, x_hi = y_f, y_f + g["l"]  # the core's x range (a square core)
+    up = down = frames = 0
+    prev = None
+    with gsd.hoomd.open(str(folder / TRAJECTORY_NAME), "r") as traj:
+        for fr in traj:
+            if fr.configuration.step <= m["equilibration"]:
+                continue
+            pos = np.asarray(fr.particles.position, dtype=np.float64)
+            if prev is not None:
+                y0, y1 = prev[:, 1] - y_f, pos[:, 1] - y_f
+                ok = (fr.particles.typeid != 1) & (np.abs(y1 - y0) < 0.5 * L)
+                ok &= (prev[:, 0] >= x_lo) & (prev[:, 0] < x_hi)
+                up += int(np.sum(ok & (y0 < 0) & (y1 >= 0)))
+                down += int(np.sum(ok & (y0 >= 0) & (y1 < 0)))
+                frames += 1
+            prev = pos
+    if frames == 0:
+        return {}
+    dt = float(read_json(folder / RESULTS_NAME)["dt"])
+    span = frames * int(m["sample_every"]) * dt
+    return {
+        "up": up,
+        "down": down,
+        "frames": frames,
+        "rate": (up + down) / (span * g["l"]),
+    }
 
 
 def face_numbers(prof: dict[str, np.ndarray], rho0: float, kT: float) -> dict:
@@ -63,6 +113,31 @@ ROWS = (
 )
 
 
+def _crossing_rows(case: str, cross: list[dict]) -> list[Row]:
+    """The face crossings of a case's seeds (none without trajectories)."""
+    cross = [c for c in cross if c]
+    if not cross:
+        return []
+    rate = mean_sem([c["rate"] for c in cross])
+    up, down = sum(c["up"] for c in cross), sum(c["down"] for c in cross)
+    closed = case == "closed wall"
+    paper = "none (no penetration)" if closed else "crossed by diffusion"
+    if closed:
+        note = "agrees" if up + down == 0 else f"{up + down} crossings"
+    else:
+        z = (up - down) / np.sqrt(up + down) if up + down else float("nan")
+        note = f"{up} up, {down} down (balance z = {z:+.1f})"
+    return [
+        Row(
+            f"{case}: particles crossing the face per length and time",
+            paper,
+            rate[0],
+            rate[1],
+            note,
+        )
+    ]
+
+
 def run_fig10(quick: bool, out: Path, workers: int) -> ItemResult:
     """The closed wall and the open face, several seeds each."""
     seeds = (1,) if quick else (1, 2, 3)
@@ -79,13 +154,17 @@ def run_fig10(quick: bool, out: Path, workers: int) -> ItemResult:
                     "geometry.wall_equilibration": 50,
                 },
             )
+        if available("gsd"):  # a frame per sample: the face crossings
+            every = base["measurement"]["sample_every"]
+            base = with_keys(base, {"output.trajectory_every": every})
         for s in seeds:
             pts[f"{case.split()[1]}_s{s}"] = with_keys(base, {"run.seed": s})
     run_points(pts, out, workers)
     rows, panels, data = [], [], {}
     rho_series, kt_series = [], []
     for case in CASES:
-        profs = [_profile(out, f"{case.split()[1]}_s{s}") for s in seeds]
+        names = [f"{case.split()[1]}_s{s}" for s in seeds]
+        profs = [_profile(out, n) for n in names]
         profs = [p for p in profs if p is not None]
         if not profs:
             continue
@@ -97,6 +176,7 @@ def run_fig10(quick: bool, out: Path, workers: int) -> ItemResult:
             if key == "rho_dev":
                 note = "agrees" if m <= PAPER_BOUND else "above the paper's 5 %"
             rows.append(Row(f"{case}: {label}", paper, m, e, note))
+        rows += _crossing_rows(case, [face_crossings(out, p, pts[p]) for p in names])
         y = profs[0]["bin_centres"].tolist()
         rho = np.mean([p["mass_density"] / consts[case][0] for p in profs], axis=0)
         kt = np.mean([p["kT"] / consts[case][1] for p in profs], axis=0)
