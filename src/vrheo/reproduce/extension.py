@@ -146,14 +146,14 @@ def run_fig7(quick: bool, out: Path, workers: int) -> ItemResult:
                 f"affine + diffusion at the core rate: {model:.3f} ({z})",
             )
         )
-    prof = [_trouton_profile(out, f"seed{s}", eps, eta) for s in seeds]
-    prof = [p for p in prof if p is not None]
+    got = [_trouton_profile(out, f"seed{s}", eps, eta) for s in seeds]
+    prof = [p for p in got if p is not None]
     panels: list[dict[str, Any]] = [_deformation_panel(series, eps, rate, g0, ds[0])]
     if prof:
         for method in ("difference", "principal"):
             per_seed = np.array([p[method] for p in prof])
             m, e = mean_sem(per_seed.mean(axis=1))
-            z = (m - 4 * OWN_ETA[0]) / math.hypot(e or 0.0, 4 * OWN_ETA[1])
+            zt = (m - 4 * OWN_ETA[0]) / math.hypot(e or 0.0, 4 * OWN_ETA[1])
             rows.append(
                 Row(
                     f"b: Trouton ratio across the core ({method}), mean of the slabs",
@@ -162,7 +162,7 @@ def run_fig7(quick: bool, out: Path, workers: int) -> ItemResult:
                     e,
                     f"slabs {per_seed.mean(axis=0).min():.2f} to "
                     f"{per_seed.mean(axis=0).max():.2f}; "
-                    f"z = {z:+.1f} against 4 x 1.041",
+                    f"z = {zt:+.1f} against 4 x 1.041",
                 )
             )
         panels.append(_profile_panel(prof))

@@ -160,12 +160,13 @@ def run_fig10(quick: bool, out: Path, workers: int) -> ItemResult:
         for s in seeds:
             pts[f"{case.split()[1]}_s{s}"] = with_keys(base, {"run.seed": s})
     run_points(pts, out, workers)
-    rows, panels, data = [], [], {}
+    rows: list[Row] = []
+    data: dict[str, Any] = {}
     rho_series, kt_series = [], []
     for case in CASES:
         names = [f"{case.split()[1]}_s{s}" for s in seeds]
-        profs = [_profile(out, n) for n in names]
-        profs = [p for p in profs if p is not None]
+        got = [_profile(out, n) for n in names]
+        profs = [p for p in got if p is not None]
         if not profs:
             continue
         nums = [face_numbers(p, *consts[case]) for p in profs]
