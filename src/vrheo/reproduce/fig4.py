@@ -217,6 +217,17 @@ def _trouton(r: dict[str, Any]) -> tuple[tuple, tuple]:
     return t, (t[0] / k, None if t[1] is None else t[1] / k)
 
 
+def _rate_note(r: dict[str, Any], m: tuple, own4: tuple) -> str:
+    """The core rate and the Trouton ratio against it, or why the point
+    failed (an unstable run, say)."""
+    if "failed" in r:
+        return "failed: " + r["failed"].split(";")[0]
+    return (
+        f"core rate {core_rate_ratio(r):.3f} of the imposed; against "
+        f"it {m[0]:.2f} (z = {_z(m, own4):+.1f} against 4 x 1.041)"
+    )
+
+
 def _trouton_rows(plan, res, rows, panels) -> None:
     """Panels e-f."""
     own4 = (4 * OWN_ETA[0], 4 * OWN_ETA[1])
@@ -232,8 +243,7 @@ def _trouton_rows(plan, res, rows, panels) -> None:
                 "4; buffers below 3h deviate",
                 v[0],
                 v[1],
-                f"core rate {core_rate_ratio(r):.3f} of the imposed; against "
-                f"it {m[0]:.2f} (z = {_z(m, own4):+.1f} against 4 x 1.041)",
+                _rate_note(r, m, own4),
             )
         )
     vi, vs, vf = [], [], []
@@ -254,8 +264,7 @@ def _trouton_rows(plan, res, rows, panels) -> None:
                 "4 (~10 % above: potential part)",
                 t[0],
                 t[1],
-                f"core rate {core_rate_ratio(r):.3f} of the imposed; against "
-                f"it {m[0]:.2f} (z = {_z(m, own4):+.1f} against 4 x 1.041)",
+                _rate_note(r, m, own4),
             )
         )
         rows.append(
