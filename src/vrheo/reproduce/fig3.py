@@ -102,7 +102,7 @@ ITEM = Item("fig3a", "Fig. 3a", "velocity decay and update period N_u", BASE, ru
 PLANAR, SHEAR = "planar_bc.toml", "shear_bc.toml"
 N_US = (1, 5, 10, 20, 50)
 #: the two update periods whose error curves are plotted (paper Fig. 3c)
-CURVES = (10, 50)
+CURVES = (1, 10, 50)
 
 
 def _bc_points(quick: bool) -> dict[str, dict]:
