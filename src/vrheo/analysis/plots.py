@@ -420,6 +420,8 @@ def panels_png(panels: Sequence[dict]) -> bytes:
     and ``style``: a matplotlib format such as ``"o-"``) and ``hlines``
     (``[y, label]`` pairs, drawn dashed).
     """
+    from matplotlib.ticker import NullFormatter
+
     fig, axes = _figure(len(panels), ncols=2)
     for ax, p in zip(axes, panels, strict=True):
         for s in p.get("series", []):
@@ -436,6 +438,7 @@ def panels_png(panels: Sequence[dict]) -> bytes:
             ax.axhline(y, ls="--", lw=0.8, color="0.4", label=label)
         if p.get("xlog"):
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded labels
         if p.get("ylog"):
             ax.set_yscale("log")
         ax.set_title(p.get("title", ""), fontsize=9)
