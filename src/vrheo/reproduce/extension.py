@@ -32,6 +32,7 @@ from .core import (
     value,
     with_keys,
 )
+from .fig4 import core_rate_ratio
 
 DROPLET, PLANAR = "droplet_bc.toml", "planar_bc.toml"
 #: the fluid's own viscosity over the input eta (docs/validation.md)
@@ -240,6 +241,16 @@ def _profile_panel(prof: list[dict]) -> dict[str, Any]:
     }
 
 
+def _seed_mean(vals: list[tuple[float, float | None]]) -> tuple[float, float]:
+    """Mean over seeds of values with errors, the errors combined."""
+    m = sum(v for v, _ in vals) / len(vals)
+    return m, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
+
+
+def _z4(v: tuple[float, float]) -> float:
+    return (v[0] - 4 * OWN_ETA[0]) / math.hypot(v[1], 4 * OWN_ETA[1])
+
+
 def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
     """Trouton ratio with the stagnation point in and outside the core."""
     base = base_config(PLANAR)
@@ -264,14 +275,21 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
                 keys["flow.center"] = c
             pts[f"{name}_s{s}"] = with_keys(base, keys)
     res = run_points(pts, out, workers)
-    rows, vals = [], {}
+    rows: list[Row] = []
+    vals: dict[str, tuple[float, float]] = {}
+    core: dict[str, tuple[float, float]] = {}
     for name in places:
-        tr = [value(res[f"{name}_s{s}"], "trouton_input") for s in seeds]
-        m = sum(v for v, _ in tr) / len(tr)
-        e = math.sqrt(sum((x or math.nan) ** 2 for _, x in tr)) / len(tr)
-        vals[name] = (m, e)
-        lxx = mean_sem([value(res[f"{name}_s{s}"], "L_xx_measured")[0] for s in seeds])
-        z = (m - 4 * OWN_ETA[0]) / math.hypot(e, 4 * OWN_ETA[1])
+        runs = [res[f"{name}_s{s}"] for s in seeds]
+        vals[name] = _seed_mean([value(r, "trouton_input") for r in runs])
+        k = [core_rate_ratio(r) for r in runs]
+        core[name] = _seed_mean(
+            [
+                (t / q, (e or math.nan) / q)
+                for (t, e), q in zip(
+                    (value(r, "trouton_input") for r in runs), k, strict=True
+                )
+            ]
+        )
         where = (
             "at the core's centre"
             if name == "centre"
@@ -281,29 +299,34 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
             Row(
                 f"eta_E/eta_in, stagnation point {where}",
                 "4 (same rheology wherever the stagnation point is)",
-                m,
-                e,
-                f"z = {z:+.1f} against 4 x 1.041",
+                *vals[name],
+                f"z = {_z4(vals[name]):+.1f} against 4 x 1.041 (imposed rate)",
             ),
             Row(
-                f"core rate L_xx/eps_dot, stagnation point {where}",
+                f"eta_E/eta_in against the core's rate, stagnation point {where}",
+                "4",
+                *core[name],
+                f"z = {_z4(core[name]):+.1f} against 4 x 1.041",
+            ),
+            Row(
+                f"core rate (L_xx - L_yy)/(2 eps_dot), stagnation point {where}",
                 "1",
-                lxx[0],
-                lxx[1],
+                *mean_sem(k),
                 "the shell's imposition",
             ),
         ]
-    d = vals["corner"][0] - vals["centre"][0]
-    de = math.hypot(vals["corner"][1], vals["centre"][1])
-    rows.append(
-        Row(
-            "Trouton ratio, corner minus centre",
-            "0",
-            d,
-            de,
-            f"z = {d / de:+.1f}" if de > 0 else "",
+    for label, v in (("imposed", vals), ("core", core)):
+        d = v["corner"][0] - v["centre"][0]
+        de = math.hypot(v["corner"][1], v["centre"][1])
+        rows.append(
+            Row(
+                f"Trouton ratio ({label} rate), corner minus centre",
+                "0",
+                d,
+                de,
+                f"z = {d / de:+.1f}" if de > 0 else "",
+            )
         )
-    )
     panel = {
         "title": "Trouton ratio and the stagnation point",
         "xlabel": "case",
@@ -316,10 +339,17 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
                 "y": [vals[k][0] for k in places],
                 "yerr": [vals[k][1] for k in places],
                 "style": "o",
-            }
+            },
+            {
+                "label": "against the core's rate",
+                "x": [0, 1],
+                "y": [core[k][0] for k in places],
+                "yerr": [core[k][1] for k in places],
+                "style": "s",
+            },
         ],
     }
-    return ItemResult(rows, [panel], {"trouton": vals})
+    return ItemResult(rows, [panel], {"trouton": vals, "core_rate": core})
 
 
 FIG7 = Item("fig7", "Fig. 7", "a droplet in planar extension", DROPLET, run_fig7)
