@@ -149,3 +149,15 @@ def test_velocity_map_last_block_takes_the_remainder(rng):
     np.testing.assert_allclose(vm.b_mom.sum(axis=0), vm.mom)
     st = vm.l2_error_stats(np.ones_like(cen))
     assert st["cumulative_samples"] == [3, 6, 9, 17]
+
+
+def test_error_stats_before_the_first_block_is_complete(rng):
+    dom = FlowDomain(3.2, 0.8, 0.8, 0.2, 2)
+    f = mixed_flow(1.0, 0.0, 0.0, x_c=dom.center)
+    s = FlowFieldSampler(dom, f, bin_size=0.4, block_samples=10)
+    pos = _at_bin_centres(s, 4)
+    for _ in range(3):  # fewer samples than one block
+        s.sample(pos, f(pos), np.ones(pos.shape[0]), np.ones(pos.shape[0]))
+    es = s.error_stats()
+    assert es["error"] < 1e-12 and es["n_blocks"] == 0
+    assert np.isnan(es["stderr"]) and np.isnan(es["noise"])

@@ -287,9 +287,9 @@ class FlowFieldSampler:
         (:func:`l2_error_stats` over the completed blocks; the error itself
         from all samples): ``error``, ``stderr``, ``noise``, ``systematic``,
         ``n_samples``, ``n_blocks``."""
-        nb = len(self._blocks)
-        counts = np.array([b[0] for b in self._blocks]).reshape(nb, -1)
-        sums = np.array([b[1] for b in self._blocks]).reshape(nb, -1, 3)
+        nb, K = len(self._blocks), self.count.shape[0]
+        counts = np.array([b[0] for b in self._blocks]).reshape(nb, K)
+        sums = np.array([b[1] for b in self._blocks]).reshape(nb, K, 3)
         vt = self.field(self.centres)
         out = l2_error_stats(self.count, self.sum_v, counts, sums, vt, self.dim)
         out.pop("cumulative")
