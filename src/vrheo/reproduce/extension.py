@@ -251,8 +251,8 @@ def _z4(v: tuple[float, float]) -> float:
     return (v[0] - 4 * OWN_ETA[0]) / math.hypot(v[1], 4 * OWN_ETA[1])
 
 
-def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
-    """Trouton ratio with the stagnation point in and outside the core."""
+def _stagnation_points(quick: bool) -> tuple[dict, tuple[int, ...], dict]:
+    """The stagnation point's places, the seeds and the experiment points."""
     base = base_config(PLANAR)
     if quick:
         base = with_keys(
@@ -274,6 +274,39 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
             if c is not None:
                 keys["flow.center"] = c
             pts[f"{name}_s{s}"] = with_keys(base, keys)
+    return places, seeds, pts
+
+
+def _stagnation_panel(places: list[str], vals: dict, core: dict) -> dict[str, Any]:
+    """The Trouton ratio of each place, against the imposed and the core rate."""
+    panel = {
+        "title": "Trouton ratio and the stagnation point",
+        "xlabel": "case",
+        "ylabel": "eta_E / eta_in",
+        "hlines": [[4 * OWN_ETA[0], "4 x 1.041"]],
+        "series": [
+            {
+                "label": "boundary condition",
+                "x": [0, 1],
+                "y": [vals[k][0] for k in places],
+                "yerr": [vals[k][1] for k in places],
+                "style": "o",
+            },
+            {
+                "label": "against the core's rate",
+                "x": [0, 1],
+                "y": [core[k][0] for k in places],
+                "yerr": [core[k][1] for k in places],
+                "style": "s",
+            },
+        ],
+    }
+    return panel
+
+
+def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
+    """Trouton ratio with the stagnation point in and outside the core."""
+    places, seeds, pts = _stagnation_points(quick)
     res = run_points(pts, out, workers)
     rows: list[Row] = []
     vals: dict[str, tuple[float, float]] = {}
@@ -327,28 +360,7 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
                 f"z = {d / de:+.1f}" if de > 0 else "",
             )
         )
-    panel = {
-        "title": "Trouton ratio and the stagnation point",
-        "xlabel": "case",
-        "ylabel": "eta_E / eta_in",
-        "hlines": [[4 * OWN_ETA[0], "4 x 1.041"]],
-        "series": [
-            {
-                "label": "boundary condition",
-                "x": [0, 1],
-                "y": [vals[k][0] for k in places],
-                "yerr": [vals[k][1] for k in places],
-                "style": "o",
-            },
-            {
-                "label": "against the core's rate",
-                "x": [0, 1],
-                "y": [core[k][0] for k in places],
-                "yerr": [core[k][1] for k in places],
-                "style": "s",
-            },
-        ],
-    }
+    panel = _stagnation_panel(list(places), vals, core)
     return ItemResult(rows, [panel], {"trouton": vals, "core_rate": core})
 
 
