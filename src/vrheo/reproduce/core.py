@@ -264,3 +264,14 @@ def l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
             )
         )
     return rows
+
+
+def series_of(label: str, x: list, vals: list, style: str) -> dict[str, Any]:
+    """A panel series from ``(value, error)`` pairs."""
+    return {
+        "label": label,
+        "x": x,
+        "y": [v for v, _ in vals],
+        "yerr": [e for _, e in vals],
+        "style": style,
+    }

@@ -23,6 +23,7 @@ from .core import (
     l2_rows,
     mean_sem,
     run_points,
+    series_of,
     value,
     with_keys,
 )
@@ -175,13 +176,7 @@ def run_fig3bc(quick: bool, out: Path, workers: int) -> ItemResult:
             "xlog": True,
             "hlines": [[1.0, "input"]],
             "series": [
-                {
-                    "label": "BC",
-                    "x": nus,
-                    "y": [v for v, _ in eta],
-                    "yerr": [e for _, e in eta],
-                    "style": "o-",
-                },
+                series_of("BC", nus, eta, "o-"),
                 {"label": "core L_xx / eps_dot", "x": nus, "y": rate, "style": "s--"},
             ],
         },

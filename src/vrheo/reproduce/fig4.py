@@ -28,6 +28,7 @@ from .core import (
     Row,
     base_config,
     run_points,
+    series_of,
     stress_pdf,
     value,
     with_keys,
@@ -109,16 +110,6 @@ def _z(v: tuple[float, float | None], ref: tuple[float, float]) -> float:
     return (v[0] - ref[0]) / math.hypot(v[1] or 0.0, ref[1])
 
 
-def _series(label: str, x: list, vals: list, style: str) -> dict[str, Any]:
-    return {
-        "label": label,
-        "x": x,
-        "y": [v for v, _ in vals],
-        "yerr": [e for _, e in vals],
-        "style": style,
-    }
-
-
 def _shear_rate(r: dict[str, Any]) -> float:
     """The core's fitted shear rate over the imposed one (NaN without it)."""
     if "L_xy_measured" not in r:
@@ -143,7 +134,7 @@ def _shear_rows(plan, res, rows, panels, out: Path, start: int) -> None:
                     f"core L_xy/gamma_dot = {_shear_rate(res[p]):.3f}",
                 )
             )
-        sa.append(_series(f"l = {lc:g}h", [l0 / lc for l0, _ in pts], vals, "o-"))
+        sa.append(series_of(f"l = {lc:g}h", [l0 / lc for l0, _ in pts], vals, "o-"))
         for l0, p in (pts[0], pts[-1]):
             s = stress_pdf(out, p, "sigma_xy", 3.0, start)
             if s is not None and lc == max(c for c, _ in plan["a"]):
@@ -178,7 +169,7 @@ def _shear_rows(plan, res, rows, panels, out: Path, start: int) -> None:
                         "style": "-" if rho0 == 1.0 else "--",
                     }
                 )
-        sc.append(_series(f"rho0 = {rho0:g}", [lc for lc, _ in pts], vals, style))
+        sc.append(series_of(f"rho0 = {rho0:g}", [lc for lc, _ in pts], vals, style))
     panels += [
         _panel("a: shear, buffer over core", "l_0 / l", "eta / eta_in", sa),
         _panel("b: sigma_xy/(eta_in gamma_dot)", "normalised stress", "PDF", pdf_b),
@@ -284,8 +275,8 @@ def _trouton_rows(plan, res, rows, panels) -> None:
             "l_0 / h",
             "Trouton eta_E/eta_in",
             [
-                _series("imposed rate", ex, ve, "o-"),
-                _series("core rate", ex, vm, "s--"),
+                series_of("imposed rate", ex, ve, "o-"),
+                series_of("core rate", ex, vm, "s--"),
             ],
         ),
         _panel(
@@ -293,9 +284,9 @@ def _trouton_rows(plan, res, rows, panels) -> None:
             "l / h",
             "Trouton ratio",
             [
-                _series("eta_E/eta_in, imposed rate", fx, vi, "o-"),
-                _series("eta_E/eta_in, core rate", fx, vf, "s--"),
-                _series("eta_E/eta_s, core rate", fx, vs, "^:"),
+                series_of("eta_E/eta_in, imposed rate", fx, vi, "o-"),
+                series_of("eta_E/eta_in, core rate", fx, vf, "s--"),
+                series_of("eta_E/eta_s, core rate", fx, vs, "^:"),
             ],
         ),
     ]

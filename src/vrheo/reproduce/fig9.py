@@ -23,6 +23,7 @@ from .core import (
     l2_curve,
     l2_rows,
     run_points,
+    series_of,
     value,
     with_keys,
 )
@@ -102,15 +103,7 @@ def run_fig9(quick: bool, out: Path, workers: int) -> ItemResult:
             "title": "principal-stress ratio (paper Fig. 9 flows)",
             "xlabel": "flow",
             "ylabel": "(s1 - s2)/(4 lambda_E eta_in)",
-            "series": [
-                {
-                    "label": "boundary condition",
-                    "x": x,
-                    "y": [v for v, _ in ratio],
-                    "yerr": [e for _, e in ratio],
-                    "style": "o",
-                }
-            ],
+            "series": [series_of("boundary condition", x, ratio, "o")],
             "hlines": [[1.041, "fluid's own viscosity"], [1.0, "input"]],
         },
         {
