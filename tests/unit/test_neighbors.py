@@ -35,12 +35,9 @@ def test_verlet_list_equals_brute_force(rng, dim, edges, rc, skin):
     ref = brute_force_pairs(pos, L, dim, rc + skin)
     np.testing.assert_array_equal(nl.pairs(), ref)
     assert nl.n_reallocations >= 1
-    # the full list is symmetric: j in list(i) <=> i in list(j)
+    # a half list: every pair once, at its lower index
     i = np.repeat(np.arange(n), nl.counts)
-    j = nl.idx[: nl.start[-1]]
-    assert set(zip(i.tolist(), j.tolist(), strict=True)) == set(
-        zip(j.tolist(), i.tolist(), strict=True)
-    )
+    assert np.all(nl.idx[: nl.start[-1]] > i)
 
 
 @pytest.mark.parametrize("offset", [0.37, 1.9, 4.6])

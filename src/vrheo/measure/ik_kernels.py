@@ -438,24 +438,3 @@ def global_pair_virial(
                 for i in range(n):
                     s += rows[i, p, al, be]
                 out[1 + p, al, be] = s
-
-
-@njit(cache=True)
-def build_half_list(start, idx):
-    """CSR half list: the neighbours ``j > i`` of each row of a full list."""
-    n = start.shape[0] - 1
-    hstart = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        c = 0
-        for k in range(start[i], start[i + 1]):
-            if idx[k] > i:
-                c += 1
-        hstart[i + 1] = hstart[i] + c
-    hidx = np.empty(max(hstart[n], 1), dtype=np.int32)
-    for i in range(n):
-        p = hstart[i]
-        for k in range(start[i], start[i + 1]):
-            if idx[k] > i:
-                hidx[p] = idx[k]
-                p += 1
-    return hstart, hidx

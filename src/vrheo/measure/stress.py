@@ -39,8 +39,7 @@ Conventions:
   registers reduced serially; a bin grid uses ``bin_ik_stress``, rows split
   into a fixed number of chunks (``N_CHUNKS``, independent of the thread
   count), one bin buffer per chunk, buffers reduced serially in chunk order.
-* The pair pass runs over a half (j > i) copy of ``sim.nlist``, cached until
-  the next list rebuild (``half_neighbor_list``).
+* The pair pass runs over the engine's half (j > i) Verlet list ``sim.nlist``.
 * Modules: ``measure.ik_geometry`` (segment clipping and deposition),
   ``measure.ik_kernels`` (the compiled kernels and the part indices), this
   module (bin grids, the Python drivers and the sampler; it re-exports the
@@ -49,7 +48,6 @@ Conventions:
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -68,7 +66,6 @@ from .ik_kernels import (
     bin_extra_pair_virial,
     bin_ik_stress,
     bin_kinetic,
-    build_half_list,
     global_pair_virial,
     one_bin_pair_virial_rows,
 )
@@ -89,10 +86,8 @@ __all__ = [
     "bin_extra_pair_virial",
     "bin_ik_stress",
     "bin_kinetic",
-    "build_half_list",
     "global_pair_virial",
     "global_virial_stress",
-    "half_neighbor_list",
     "ik_stress",
     "ik_stress_sums",
     "one_bin_pair_virial_rows",
@@ -101,25 +96,6 @@ __all__ = [
     "segment_fraction",
     "total_stress",
 ]
-
-
-_HALF_LISTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def half_neighbor_list(nlist) -> tuple[np.ndarray, np.ndarray]:
-    """Half (j > i) CSR list of ``sim.nlist``, rebuilt only when the list is.
-
-    Particles are re-sorted only at list rebuilds, so the half list stays
-    valid until the next build (tracked by ``nlist.n_builds``). Halving the
-    list removes the ``j > i`` branch from the stress pass.
-    """
-    key = (nlist.n_builds, id(nlist.idx), nlist.counts.shape[0])
-    hit = _HALF_LISTS.get(nlist)
-    if hit is not None and hit[0] == key:
-        return hit[1], hit[2]
-    hstart, hidx = build_half_list(nlist.start, nlist.idx)
-    _HALF_LISTS[nlist] = (key, hstart, hidx)
-    return hstart, hidx
 
 
 BondedFn = Callable[[object], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -222,7 +198,7 @@ def _pair_virial_pass(
 ) -> None:
     """Add the pair virial per bin and part to ``out`` in a pass of its own."""
     st = sim.state
-    start, idx = half_neighbor_list(sim.nlist)
+    start, idx = sim.nlist.start, sim.nlist.idx
     pp = sim.pair_params()
     if not random:
         pp = pp.without_noise()

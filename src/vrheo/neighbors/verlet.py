@@ -1,11 +1,12 @@
 """Verlet (neighbour) lists with a skin, built from a cell list.
 
-Full lists in CSR form: particle ``i`` sees every ``j`` with
+Half lists in CSR form: particle ``i`` holds every ``j > i`` with
 ``|r_ij| < r_cut + skin`` at build time, in a deterministic order (stencil
-cells in fixed order, particles by index). Kernels that gather over these
-lists write only to particle ``i``, so results do not depend on the thread
-count. The list stays valid while no particle has moved more than
-``skin / 2`` since the build.
+cells in fixed order, particles by index), so each pair is listed once. The
+pair passes add a pair's share to both ends, running the coloured blocks of
+``neighbors.blocks`` (built with the list) one colour at a time: no races,
+and results that do not depend on the thread count. The list stays valid
+while no particle has moved more than ``skin / 2`` since the build.
 
 Lees-Edwards boxes pass ``le_offset`` (the x shift of the image above the top
 y face); it is zero for a plain periodic box.
@@ -16,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .blocks import ColouredBlocks
 from .cell_list import CellList, stencil_range
 
 
@@ -61,7 +63,7 @@ def minimum_image(xi, yi, zi, xj, yj, zj, L, dim, le_offset):
 def count_neighbors(
     pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts
 ):
-    """counts[i] = number of j != i within sqrt(rc2) (parallel over i)."""
+    """counts[i] = number of j > i within sqrt(rc2) (parallel over i)."""
     n = pos.shape[0]
     for i in prange(n):
         counts[i] = _scan(
@@ -85,7 +87,7 @@ def count_neighbors(
 def fill_neighbors(
     pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start, idx
 ):
-    """Write the neighbours of i into idx[start[i]:start[i+1]]."""
+    """Write the neighbours j > i of i into idx[start[i]:start[i+1]]."""
     n = pos.shape[0]
     for i in prange(n):
         _scan(
@@ -152,7 +154,7 @@ def _scan(
                 cell = (zc * nc[1] + yc) * nc[0] + xc
                 for s in range(cell_start[cell], cell_start[cell + 1]):
                     j = cell_particles[s]
-                    if j == i:
+                    if j <= i:  # half list: the pair is listed at its lower index
                         continue
                     dx, dy, dz, cr = minimum_image(
                         xi,
@@ -191,7 +193,7 @@ def max_displacement_sq(pos, pos_ref, L, dim):
 
 
 class NeighborList:
-    """Full Verlet list with a skin over a periodic (or Lees-Edwards) box.
+    """Half Verlet list with a skin over a periodic (or Lees-Edwards) box.
 
     Args:
         L: (3,) box lengths. dim: 2 or 3. r_cut: interaction cutoff (the
@@ -199,6 +201,11 @@ class NeighborList:
             when a particle has moved more than skin/2.
         n: number of particles. capacity: initial neighbour capacity per
             particle (grown automatically on overflow).
+
+    Attributes:
+        start, idx: the CSR list, ``idx[start[i]:start[i+1]]`` the ``j > i``
+            listed with ``i``.
+        blocks: the ``ColouredBlocks`` of the build (for the pair passes).
     """
 
     def __init__(
@@ -217,7 +224,7 @@ class NeighborList:
         self.r_list = self.r_cut + self.skin
         # half-width cells for the list build: fewer candidates per particle
         self.cells = CellList(self.L, dim, self.r_list, n, reach=2)
-        self.sort_cells = CellList(self.L, dim, self.r_list, n, reach=1)
+        self.blocks = ColouredBlocks(self.L, dim, self.r_list, n)
         self.counts = np.zeros(n, dtype=np.int64)
         self.start = np.zeros(n + 1, dtype=np.int64)
         self.idx = np.zeros(max(1, n * capacity), dtype=np.int32)
@@ -237,9 +244,10 @@ class NeighborList:
         return 2.0 * np.sqrt(d2) + extra > self.skin
 
     def cell_order(self, pos: np.ndarray) -> np.ndarray:
-        """Permutation that sorts particles by cell (for memory locality)."""
-        self.sort_cells.build(pos)
-        return self.sort_cells.cell_particles.copy()
+        """Permutation that sorts particles by block (for memory locality:
+        a block's rows are then a contiguous range)."""
+        self.blocks.build(pos)
+        return self.blocks.block_particles.copy()
 
     def build(self, pos: np.ndarray, le_offset: float = 0.0) -> None:
         """Rebuild the list for positions ``pos`` (N,3)."""
@@ -266,8 +274,8 @@ class NeighborList:
         np.cumsum(self.counts, out=self.start[1:])
         total = int(self.start[-1])
         if total > self.idx.shape[0]:
-            # overflow: reallocate with 20% headroom and refill
-            self.idx = np.zeros(int(total * 1.2) + 1, dtype=np.int32)
+            # overflow: reallocate with 5% headroom (the counts are exact)
+            self.idx = np.zeros(int(total * 1.05) + 16, dtype=np.int32)
             self.n_reallocations += 1
         fill_neighbors(
             pos,
@@ -282,16 +290,23 @@ class NeighborList:
             self.start,
             self.idx,
         )
+        self.blocks.build(pos)
         self.pos_ref = pos.copy()
         self.n_builds += 1
 
     def pairs(self) -> np.ndarray:
-        """All listed (i, j) with i < j, sorted; for tests and analysis."""
+        """All listed (i, j) (i < j), sorted; for tests and analysis."""
         i = np.repeat(np.arange(self.counts.shape[0]), self.counts)
         j = self.idx[: self.start[-1]].astype(np.int64)
-        keep = i < j
-        p = np.stack([i[keep], j[keep]], axis=1)
+        p = np.stack([i, j], axis=1)
         return p[np.lexsort((p[:, 1], p[:, 0]))]
+
+    @property
+    def block_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(colour_start, colour_blocks, block_start, block_particles)`` of
+        the build, in the order the pair passes take them."""
+        b = self.blocks
+        return b.colour_start, b.colour_blocks, b.block_start, b.block_particles
 
     @property
     def memory_bytes(self) -> int:
@@ -304,4 +319,5 @@ class NeighborList:
             + self.cells.cell_of.nbytes
             + self.cells.cell_particles.nbytes
             + self.cells.cell_start.nbytes
+            + self.blocks.memory_bytes
         )

@@ -41,6 +41,10 @@ def compute_density(
     mass,
     start,
     idx,
+    colour_start,
+    colour_blocks,
+    block_start,
+    block_particles,
     L,
     dim,
     le_offset,
@@ -60,27 +64,44 @@ def compute_density(
 ):
     """Number density by summation (self term included), Tait pressure.
 
+    ``d_i = sum_j W(r_ij)`` over the half list ``start, idx``: each pair adds
+    its kernel value to both ends, the coloured blocks ``colour_start,
+    colour_blocks, block_start, block_particles`` (``neighbors.blocks``) one
+    colour at a time, so the sums do not depend on the thread count.
+
     Writes ``d`` [1/length^D], ``p`` [stress], ``P = p/d^2``, ``1/d`` and
     ``1/sqrt(d)`` (used by the force driver). Returns the
     number of particles whose mass density is not finite or outside
     ``[rho_min, rho_max]`` (an instability guard; integer, so deterministic).
     """
     n = pos.shape[0]
+    for i in prange(n):
+        d[i] = w0
+    for c in range(colour_start.shape[0] - 1):
+        for t in prange(colour_start[c], colour_start[c + 1]):
+            b = colour_blocks[t]
+            for s_ in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s_]
+                xi = pos[i, 0]
+                yi = pos[i, 1]
+                zi = pos[i, 2]
+                s = 0.0
+                for k in range(start[i], start[i + 1]):
+                    j = idx[k]
+                    dx, dy, dz, cr = minimum_image(
+                        xi, yi, zi, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
+                    )
+                    # branch-free: lucy_w_clipped is 0 beyond the support,
+                    # which avoids a mispredicted branch on every listed pair
+                    w = lucy_w_clipped(
+                        math.sqrt(dx * dx + dy * dy + dz * dz), inv_h, w0
+                    )
+                    s += w
+                    d[j] += w
+                d[i] += s
     bad = 0
     for i in prange(n):
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        s = w0
-        for k in range(start[i], start[i + 1]):
-            j = idx[k]
-            dx, dy, dz, cr = minimum_image(
-                xi, yi, zi, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
-            )
-            # branch-free: lucy_w_clipped is 0 beyond the support, which
-            # avoids a mispredicted branch on every candidate pair
-            s += lucy_w_clipped(math.sqrt(dx * dx + dy * dy + dz * dz), inv_h, w0)
-        d[i] = s
+        s = d[i]
         inv_d[i] = 1.0 / s
         inv_sqrt_d[i] = 1.0 / math.sqrt(s)
         rho = mass[i] * s
@@ -97,8 +118,9 @@ def _force_row(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
     le_offset, le_dv, pp, force, want_virial, virial,
 ):  # fmt: skip
-    """Row ``i`` of ``compute_sdpd_forces``; ``dim`` a literal 2 or 3 (so each
-    dimension compiles to its own loop)."""
+    """Row ``i`` of ``compute_sdpd_forces``: the pairs listed with ``i``, each
+    added to ``i`` and subtracted from ``j`` (f_ji = -f_ij); ``dim`` a literal
+    2 or 3 (so each dimension compiles to its own loop)."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     fx = 0.0
@@ -107,67 +129,74 @@ def _force_row(
     c0 = c1 = c2 = c3 = c4 = c5 = 0.0
     d0 = d1 = d2 = d3 = d4 = d5 = 0.0
     e0 = e1 = e2 = e3 = e4 = e5 = 0.0
-    if frozen[i] == 0:
-        row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
-        for k in range(start[i], start[i + 1]):
-            j = idx[k]
-            dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
-            if r2 >= h2:
-                continue
-            f = sdpd_pair(
-                row, j, dx, dy, dz, cr, r2, vel, d, P, inv_d, inv_sqrt_d, tag,
-                dim, le_dv, pp,
-            )  # fmt: skip
-            s = f.s_C + f.s_D + f.s_R
-            fx += s * dx
-            fy += s * dy
-            fz += s * dz
+    i_frozen = frozen[i] != 0
+    row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    for k in range(start[i], start[i + 1]):
+        j = idx[k]
+        if i_frozen and frozen[j] != 0:
+            continue  # wall-wall pair: no force is needed on either end
+        dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+        if r2 >= h2:
+            continue
+        f = sdpd_pair(
+            row, j, dx, dy, dz, cr, r2, vel, d, P, inv_d, inv_sqrt_d, tag,
+            dim, le_dv, pp,
+        )  # fmt: skip
+        s = f.s_C + f.s_D + f.s_R
+        gx = s * dx
+        gy = s * dy
+        gz = s * dz
+        if use_perp:
+            gx += f.nDx + f.nRx
+            gy += f.nDy + f.nRy
+            gz += f.nDz + f.nRz
+        fx += gx
+        fy += gy
+        fz += gz
+        force[j, 0] -= gx
+        force[j, 1] -= gy
+        force[j, 2] -= gz
+        if want_virial:
+            # fused whole-box virial (no second pass over the pairs); the
+            # pair is visited once, its f_ij (x) r_ij goes to row i
             if use_perp:
-                fx += f.nDx + f.nRx
-                fy += f.nDy + f.nRy
-                fz += f.nDz + f.nRz
-            if want_virial:
-                # fused whole-box virial (no second pass over the pairs)
-                hw = 0.5 if frozen[j] == 0 else 1.0
-                if use_perp:
-                    rv = (dx, dy, dz)
-                    qD = (f.nDx, f.nDy, f.nDz)
-                    qR = (f.nRx, f.nRy, f.nRz)
-                    for al in range(dim):
-                        for be in range(dim):
-                            rb = hw * rv[be]
-                            virial[i, 9 + 3 * al + be] += qD[al] * rb
-                            virial[i, 18 + 3 * al + be] += qR[al] * rb
-                # the central parts s_p r (x) r are symmetric, summed in
-                # registers as w_p (xx, xy, xz, yy, yz, zz)
-                rxx = hw * dx * dx
-                rxy = hw * dx * dy
-                ryy = hw * dy * dy
-                c0 += f.s_C * rxx
-                c1 += f.s_C * rxy
-                c3 += f.s_C * ryy
-                d0 += f.s_D * rxx
-                d1 += f.s_D * rxy
-                d3 += f.s_D * ryy
-                e0 += f.s_R * rxx
-                e1 += f.s_R * rxy
-                e3 += f.s_R * ryy
-                if dim == 3:
-                    rxz = hw * dx * dz
-                    ryz = hw * dy * dz
-                    rzz = hw * dz * dz
-                    c2 += f.s_C * rxz
-                    c4 += f.s_C * ryz
-                    c5 += f.s_C * rzz
-                    d2 += f.s_D * rxz
-                    d4 += f.s_D * ryz
-                    d5 += f.s_D * rzz
-                    e2 += f.s_R * rxz
-                    e4 += f.s_R * ryz
-                    e5 += f.s_R * rzz
-    force[i, 0] = fx
-    force[i, 1] = fy
-    force[i, 2] = fz
+                rv = (dx, dy, dz)
+                qD = (f.nDx, f.nDy, f.nDz)
+                qR = (f.nRx, f.nRy, f.nRz)
+                for al in range(dim):
+                    for be in range(dim):
+                        virial[i, 9 + 3 * al + be] += qD[al] * rv[be]
+                        virial[i, 18 + 3 * al + be] += qR[al] * rv[be]
+            # the central parts s_p r (x) r are symmetric, summed in
+            # registers as w_p (xx, xy, xz, yy, yz, zz)
+            rxx = dx * dx
+            rxy = dx * dy
+            ryy = dy * dy
+            c0 += f.s_C * rxx
+            c1 += f.s_C * rxy
+            c3 += f.s_C * ryy
+            d0 += f.s_D * rxx
+            d1 += f.s_D * rxy
+            d3 += f.s_D * ryy
+            e0 += f.s_R * rxx
+            e1 += f.s_R * rxy
+            e3 += f.s_R * ryy
+            if dim == 3:
+                rxz = dx * dz
+                ryz = dy * dz
+                rzz = dz * dz
+                c2 += f.s_C * rxz
+                c4 += f.s_C * ryz
+                c5 += f.s_C * rzz
+                d2 += f.s_D * rxz
+                d4 += f.s_D * ryz
+                d5 += f.s_D * rzz
+                e2 += f.s_R * rxz
+                e4 += f.s_R * ryz
+                e5 += f.s_R * rzz
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[i, 2] += fz
     if want_virial:
         for p, w in enumerate(
             (
@@ -200,6 +229,10 @@ def compute_sdpd_forces(
     frozen,
     start,
     idx,
+    colour_start,
+    colour_blocks,
+    block_start,
+    block_particles,
     L,
     dim,
     le_offset,
@@ -209,7 +242,7 @@ def compute_sdpd_forces(
     want_virial,
     virial,
 ):
-    """SDPD pair forces on every mobile particle (gather over the full list).
+    """SDPD pair forces on every mobile particle (each pair once, both ends).
 
     Args:
         pos, vel: (N,3) positions and the velocities that enter f^D
@@ -217,8 +250,12 @@ def compute_sdpd_forces(
         d, P: number density and p/d^2 of each particle; inv_d, inv_sqrt_d:
             1/d and 1/sqrt(d) (written by ``compute_density``).
         tag: stable particle ids (keys of the pair random numbers).
-        frozen: 1 for wall particles (no force computed on them).
-        start, idx: CSR Verlet list.
+        frozen: 1 for wall particles (their force is left at zero).
+        start, idx: CSR half Verlet list (``j > i``).
+        colour_start, colour_blocks, block_start, block_particles: the
+            coloured blocks of the list (``neighbors.blocks``): one colour at
+            a time, its blocks in parallel, so every force is summed in one
+            fixed order on any number of threads.
         L, dim, le_offset, le_dv: box, dimension, Lees-Edwards x offset and
             velocity jump (gamma_dot L_y) across the y face, 0 if none.
         pp: ``sdpd_pair.PairParams`` of the step: h^2, 1/h, the Lucy
@@ -229,23 +266,37 @@ def compute_sdpd_forces(
         force: (N,3) output [force].
         want_virial: also accumulate the pair virial of this force pass.
         virial: (N, 27) output when ``want_virial`` (zeroed by the caller),
-            ``virial[i, 9 p + 3 al + be] += w f^p_ij[al] r_ij[be]`` with p = 0,
-            1, 2 the conservative, dissipative and random parts and ``w`` =
-            1/2 for a mobile ``j`` (the pair is visited from both ends) and 1
-            for a frozen ``j`` (visited once): the rows sum to the whole-box
-            ``sum_{i<j} f_ij (x) r_ij`` of docs/theory.md section 7 that
-            ``measure.stress`` computes in a separate pass [force length].
+            ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]`` with p = 0,
+            1, 2 the conservative, dissipative and random parts, each pair
+            once, in the row of its lower index ``i`` (wall-wall pairs left
+            out): the rows sum to the whole-box ``sum_{i<j} f_ij (x) r_ij``
+            of docs/theory.md section 7 that ``measure.stress`` computes in a
+            separate pass [force length].
     """
     n = pos.shape[0]
-    if dim == 2:
-        for i in prange(n):
-            _force_row(
-                i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx,
-                L, le_offset, le_dv, pp, force, want_virial, virial,
-            )  # fmt: skip
-        return
     for i in prange(n):
-        _force_row(
-            i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-            le_offset, le_dv, pp, force, want_virial, virial,
-        )  # fmt: skip
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        force[i, 2] = 0.0
+    for c in range(colour_start.shape[0] - 1):
+        for t in prange(colour_start[c], colour_start[c + 1]):
+            b = colour_blocks[t]
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _force_row(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, idx, L, le_offset, le_dv, pp, force, want_virial,
+                        virial,
+                    )  # fmt: skip
+                else:
+                    _force_row(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, idx, L, le_offset, le_dv, pp, force, want_virial,
+                        virial,
+                    )  # fmt: skip
+    for i in prange(n):
+        if frozen[i] != 0:
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            force[i, 2] = 0.0

@@ -1,0 +1,102 @@
+"""Coloured blocks: race-free, thread-count-independent scatter over a half list.
+
+The pair passes visit each pair once (a half Verlet list, ``j > i``) and add
+the pair's share to both ends. To do that in parallel without atomics, and
+with results that do not depend on the number of threads, the box is cut into
+blocks at least ``r_list`` wide (the list radius), ``n_k = 3 floor(L_k / (3
+r_list))`` per axis (one block on an axis shorter than ``3 r_list``), and the
+blocks are given ``3^D`` colours by their index modulo 3 on each axis.
+
+A block's rows write only to particles within ``r_list`` of the block (at the
+positions of the list build). Two distinct blocks of one colour are at least
+two block widths apart on some axis, periodic and Lees-Edwards images
+included (the sliding image shifts both blocks alike), so those regions do
+not overlap: the blocks of one colour can run in parallel. Colours run one
+after the other, and the rows of a block in index order, so every particle's
+sum is accumulated in one fixed order: bitwise the same on any number of
+threads. docs/theory.md section 9 (implementation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cell_list import bin_particles
+
+
+def block_grid(L: np.ndarray, dim: int, r_list: float) -> np.ndarray:
+    """Blocks per axis, (3,) int64: a multiple of 3, each block >= ``r_list``
+    wide, or 1 where the axis is shorter than ``3 r_list`` (1 on z in 2D)."""
+    nb = np.ones(3, dtype=np.int64)
+    for k in range(dim):
+        m = int(np.floor(L[k] / (3.0 * r_list)))
+        nb[k] = 3 * m if m >= 1 else 1
+    return nb
+
+
+def colour_order(nb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Blocks grouped by colour: ``(colour_start, colour_blocks)`` in CSR form.
+
+    The colour of block ``(bx, by, bz)`` is ``bx%3 + 3 (by%3) + 9 (bz%3)``;
+    within a colour the blocks are in increasing linear index (x fastest),
+    the linear index of ``cell_list.bin_particles``.
+    """
+    bz, by, bx = np.meshgrid(
+        np.arange(nb[2]), np.arange(nb[1]), np.arange(nb[0]), indexing="ij"
+    )
+    colour = ((bx % 3) + 3 * (by % 3) + 9 * (bz % 3)).ravel()
+    blocks = np.argsort(colour, kind="stable").astype(np.int64)
+    counts = np.bincount(colour, minlength=27)
+    start = np.zeros(28, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    return start, blocks
+
+
+class ColouredBlocks:
+    """Particles by block and blocks by colour, rebuilt with the Verlet list.
+
+    Attributes:
+        nb: (3,) blocks per axis.
+        colour_start, colour_blocks: the blocks of colour ``c`` are
+            ``colour_blocks[colour_start[c]:colour_start[c+1]]`` (27 colours;
+            the unused ones are empty).
+        block_start, block_particles: the particles of block ``b`` are
+            ``block_particles[block_start[b]:block_start[b+1]]``, increasing.
+    """
+
+    def __init__(self, L: np.ndarray, dim: int, r_list: float, n: int) -> None:
+        self.L = np.asarray(L, dtype=np.float64)
+        self.dim = dim
+        self.nb = block_grid(self.L, dim, r_list)
+        self.colour_start, self.colour_blocks = colour_order(self.nb)
+        n_blocks = int(np.prod(self.nb))
+        self.block_start = np.zeros(n_blocks + 1, dtype=np.int64)
+        self.block_of = np.zeros(n, dtype=np.int64)
+        self.block_particles = np.zeros(n, dtype=np.int64)
+
+    def build(self, pos: np.ndarray) -> None:
+        """Sort the particles of ``pos`` (N,3) into blocks (counting sort)."""
+        n = pos.shape[0]
+        if self.block_of.shape[0] != n:
+            self.block_of = np.zeros(n, dtype=np.int64)
+            self.block_particles = np.zeros(n, dtype=np.int64)
+        bin_particles(
+            pos,
+            self.L,
+            self.nb,
+            self.dim,
+            self.block_of,
+            self.block_start,
+            self.block_particles,
+        )
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held by the block arrays."""
+        return int(
+            self.block_start.nbytes
+            + self.block_of.nbytes
+            + self.block_particles.nbytes
+            + self.colour_start.nbytes
+            + self.colour_blocks.nbytes
+        )
