@@ -95,10 +95,11 @@ class Simulation:
         self.dt = _checked_dt(choose_time_step(dt, self.limits), self.limits, force_dt)
         if skin is None:
             # about 10 steps between rebuilds for the fastest thermal particles,
-            # within [0.1 h, 0.3 h]; benchmarked (docs/performance.md): 0.1 h is
-            # best at dt = 1e-4 in 2D and 3D, 0.3 h at dt = 8e-4 in 2D
+            # within [0.15 h, 0.3 h]; benchmarked with the half list
+            # (docs/performance.md): 0.15 h is best at dt = 1e-4 in 2D and 3D,
+            # 0.2-0.3 h at dt = 8e-4 in 2D
             v_fast = self.v_flow + 3.0 * math.sqrt(fluid.kT / m_min)
-            skin = min(max(2.0 * 10 * self.dt * v_fast, 0.1 * fluid.h), 0.3 * fluid.h)
+            skin = min(max(2.0 * 10 * self.dt * v_fast, 0.15 * fluid.h), 0.3 * fluid.h)
         self.skin = float(skin)
         if self.skin < 0:
             raise ConfigError("skin", skin, "a skin >= 0")
