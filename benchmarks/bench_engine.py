@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_engine.py            # 2D N~1e4, 4e4; 3D N~3e4; 1, 2 threads
-    python benchmarks/bench_engine.py --scaling  # adds 2D N~1e5, 1e6
+    python benchmarks/bench_engine.py --scaling  # adds 2D N~1e5, 1e6; 3D N~2.4e5, 1e6
     python benchmarks/bench_engine.py --noise gaussian
 
 Each case runs in a fresh subprocess (so ``NUMBA_NUM_THREADS`` and the peak
@@ -94,7 +94,9 @@ def run_case(dim: int, edge: float, steps: int, threads: int, noise: str) -> dic
 def main() -> None:
     """Run the benchmark matrix and write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scaling", action="store_true", help="add 2D N=1e5, 1e6")
+    ap.add_argument(
+        "--scaling", action="store_true", help="add 2D N=1e5, 1e6; 3D N=2.4e5, 1e6"
+    )
     ap.add_argument("--noise", default="uniform", choices=["uniform", "gaussian"])
     ap.add_argument("--threads", default="1,2", help="comma-separated thread counts")
     ap.add_argument(
@@ -104,7 +106,7 @@ def main() -> None:
     # (dim, box edge, steps): N = (edge/0.2)^dim
     cases = [(2, 20.0, 400), (2, 40.0, 200), (3, 6.2, 100)]
     if args.scaling:
-        cases += [(2, 63.2, 100), (2, 200.0, 40)]
+        cases += [(2, 63.2, 100), (2, 200.0, 40), (3, 12.4, 30), (3, 20.0, 12)]
     records = []
     for threads in [int(t) for t in args.threads.split(",")]:
         for dim, edge, steps in cases:

@@ -7,9 +7,11 @@ Usage::
 
 Each round runs a fresh child process of the base build, then one of this
 build (``src/`` next to this file), each on ``--threads`` threads: the paper
-fluid in 2D (N = 10 000) and 3D (N = 29 791), dt = 1e-4; per case the fastest
-of 12 repeats of a step batch and of a core ``StressSampler`` call (a central
-box of half the edge, one bin). Minima over rounds filter the noise of a
+fluid in 2D (N = 10 000) and 3D (N = 29 791), dt = 1e-4; per case one long
+batch (300 steps in 2D, 60 in 3D) with every neighbour-list rebuild that falls
+in it (``sustained``), then the fastest of 12 repeats of a short step batch
+(often free of rebuilds) and of a core ``StressSampler`` call (a central box
+of half the edge, one bin). Minima over rounds filter the noise of a
 shared machine; the ratio this/base is printed and written with every raw
 sample to ``benchmarks/results/bench_interleaved.json``.
 """
@@ -47,10 +49,15 @@ def best(f, reps=12):
     return b
 
 out = {}
-for dim, edge, steps in ((2, 20.0, 20), (3, 6.2, 4)):
+for dim, edge, steps, long in ((2, 20.0, 20, 300), (3, 6.2, 4, 60)):
     sim = make(dim, edge)
     sim.run(5)  # kernels loaded, first list built
     n = sim.state.n
+    # sustained: one long batch with every list rebuild that falls in it
+    t0 = time.perf_counter()
+    sim.run(long)
+    el = time.perf_counter() - t0
+    out[f"{dim}D_sustained_particle_steps_per_s"] = n * long / el
     t = best(lambda: sim.run(steps)) / steps
     out[f"{dim}D_particle_steps_per_s"] = n / t
     s = StressSampler(((0.25 * edge,) * dim, (0.75 * edge,) * dim), 1, period=1)

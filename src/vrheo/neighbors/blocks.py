@@ -14,7 +14,7 @@ included (the sliding image shifts both blocks alike), so those regions do
 not overlap: the blocks of one colour can run in parallel. Colours run one
 after the other, and the rows of a block in index order, so every particle's
 sum is accumulated in one fixed order: bitwise the same on any number of
-threads. docs/theory.md section 9 (implementation).
+threads. ARCHITECTURE.md, "Parallelism and reproducibility".
 """
 
 from __future__ import annotations
