@@ -71,15 +71,15 @@ class ColouredBlocks:
         self.colour_start, self.colour_blocks = colour_order(self.nb)
         n_blocks = int(np.prod(self.nb))
         self.block_start = np.zeros(n_blocks + 1, dtype=np.int64)
-        self.block_of = np.zeros(n, dtype=np.int64)
-        self.block_particles = np.zeros(n, dtype=np.int64)
+        self.block_of = np.zeros(n, dtype=np.int32)
+        self.block_particles = np.zeros(n, dtype=np.int32)
 
     def build(self, pos: np.ndarray) -> None:
         """Sort the particles of ``pos`` (N,3) into blocks (counting sort)."""
         n = pos.shape[0]
         if self.block_of.shape[0] != n:
-            self.block_of = np.zeros(n, dtype=np.int64)
-            self.block_particles = np.zeros(n, dtype=np.int64)
+            self.block_of = np.zeros(n, dtype=np.int32)
+            self.block_particles = np.zeros(n, dtype=np.int32)
         bin_particles(
             pos,
             self.L,

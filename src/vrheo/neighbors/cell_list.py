@@ -32,9 +32,9 @@ def bin_particles(pos, L, nc, dim, cell_of, cell_start, cell_particles):
     Args:
         pos: (N,3) positions inside [0, L).
         L: (3,) box lengths; nc: (3,) cells per axis; dim: 2 or 3.
-        cell_of: (N,) int64 out, linear cell index of each particle.
+        cell_of: (N,) int32 out, linear cell index of each particle.
         cell_start: (n_cells+1,) int64 out, CSR offsets.
-        cell_particles: (N,) int64 out, particle indices sorted by cell
+        cell_particles: (N,) int32 out, particle indices sorted by cell
             (stable: increasing index within a cell).
     """
     n = pos.shape[0]
@@ -91,15 +91,16 @@ class CellList:
         self.nc = cell_grid(self.L, dim, r_cut, self.reach)
         self.n_cells = int(np.prod(self.nc))
         self.cell_start = np.zeros(self.n_cells + 1, dtype=np.int64)
-        self.cell_of = np.zeros(n, dtype=np.int64)
-        self.cell_particles = np.zeros(n, dtype=np.int64)
+        # int32 (4 bytes a particle each): the list's memory counts per particle
+        self.cell_of = np.zeros(n, dtype=np.int32)
+        self.cell_particles = np.zeros(n, dtype=np.int32)
 
     def build(self, pos: np.ndarray) -> None:
         """Sort the particles of ``pos`` (N,3) into cells."""
         n = pos.shape[0]
         if self.cell_of.shape[0] != n:
-            self.cell_of = np.zeros(n, dtype=np.int64)
-            self.cell_particles = np.zeros(n, dtype=np.int64)
+            self.cell_of = np.zeros(n, dtype=np.int32)
+            self.cell_particles = np.zeros(n, dtype=np.int32)
         bin_particles(
             pos,
             self.L,

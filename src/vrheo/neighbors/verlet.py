@@ -225,7 +225,7 @@ class NeighborList:
         # half-width cells for the list build: fewer candidates per particle
         self.cells = CellList(self.L, dim, self.r_list, n, reach=2)
         self.blocks = ColouredBlocks(self.L, dim, self.r_list, n)
-        self.counts = np.zeros(n, dtype=np.int64)
+        self.counts = np.zeros(n, dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
         self.idx = np.zeros(max(1, n * capacity), dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
@@ -253,7 +253,7 @@ class NeighborList:
         """Rebuild the list for positions ``pos`` (N,3)."""
         n = pos.shape[0]
         if self.counts.shape[0] != n:
-            self.counts = np.zeros(n, dtype=np.int64)
+            self.counts = np.zeros(n, dtype=np.int32)
             self.start = np.zeros(n + 1, dtype=np.int64)
         self.cells.build(pos)
         c = self.cells
@@ -274,7 +274,9 @@ class NeighborList:
         np.cumsum(self.counts, out=self.start[1:])
         total = int(self.start[-1])
         if total > self.idx.shape[0]:
-            # overflow: reallocate with 5% headroom (the counts are exact)
+            # overflow: reallocate with 5% headroom (the counts are exact);
+            # the old list goes first, so the two never coexist
+            self.idx = np.zeros(0, dtype=np.int32)
             self.idx = np.zeros(int(total * 1.05) + 16, dtype=np.int32)
             self.n_reallocations += 1
         fill_neighbors(
