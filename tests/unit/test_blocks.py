@@ -16,11 +16,14 @@ def random_positions(rng, L, dim, n):
     return pos
 
 
-def test_block_grid_is_a_multiple_of_three_or_one():
-    L = np.array([6.2, 2.0, 9.0])
-    assert block_grid(L, 3, 0.92).tolist() == [6, 1, 9]
-    assert block_grid(L, 2, 0.92).tolist() == [6, 1, 1]
-    assert block_grid(np.array([2.8, 2.7, 1.0]), 2, 0.92).tolist() == [3, 1, 1]
+def test_block_grid_cuts_axes_until_a_colour_has_four_blocks():
+    # stripes where the x axis alone gives 4 blocks a colour
+    assert block_grid(np.array([20.0, 20.0, 20.0]), 3, 0.92).tolist() == [21, 1, 1]
+    # x gives 2 a colour, y too short to add any, z adds 3: 6 a colour
+    assert block_grid(np.array([6.2, 2.0, 9.0]), 3, 0.92).tolist() == [6, 1, 9]
+    assert block_grid(np.array([6.2, 2.0, 9.0]), 2, 0.92).tolist() == [6, 1, 1]
+    # under 6 list radii on every axis: one block
+    assert block_grid(np.array([4.0, 4.0, 1.0]), 2, 0.92).tolist() == [1, 1, 1]
 
 
 @pytest.mark.parametrize(
@@ -41,7 +44,7 @@ def test_blocks_of_one_colour_touch_disjoint_particles(rng, dim, edges, offset):
     nl.build(random_positions(rng, L, dim, n), le_offset=offset)
     cs, cb, bs, bp = nl.block_arrays
     n_multi = 0
-    for c in range(27):
+    for c in range(len(cs) - 1):
         blocks = cb[cs[c] : cs[c + 1]]
         n_multi += len(blocks) > 1
         seen = np.zeros(n, dtype=np.int64) - 1

@@ -7,8 +7,9 @@ divides by the bin volume and applies the sign. The pair forces come from
 ``physics.sdpd_pair`` (``pair_row``, ``pair_separation``, ``sdpd_pair``) with
 the step's ``PairParams``, exactly as in the integrator's force pass.
 
-Each unordered pair is visited once, from the lower row ``i < j`` (half or
-full Verlet list); pairs of two frozen particles are skipped. Parallel
+Each unordered pair is visited once, from the lower row ``i < j`` (the
+engine's half Verlet list; a full list works too, its ``j < i`` entries are
+skipped); pairs of two frozen particles are skipped. Parallel
 pattern, deterministic for any thread count: per-row sums reduced serially
 (``one_bin_pair_virial_rows``, ``global_pair_virial``) or a fixed number of
 row chunks (``N_CHUNKS``) with one bin buffer each, reduced in chunk order

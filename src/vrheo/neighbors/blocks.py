@@ -4,8 +4,9 @@ The pair passes visit each pair once (a half Verlet list, ``j > i``) and add
 the pair's share to both ends. To do that in parallel without atomics, and
 with results that do not depend on the number of threads, the box is cut into
 blocks at least ``r_list`` wide (the list radius), ``n_k = 3 floor(L_k / (3
-r_list))`` per axis (one block on an axis shorter than ``3 r_list``), and the
-blocks are given ``3^D`` colours by their index modulo 3 on each axis.
+r_list))`` on each cut axis (``block_grid``: usually x alone, so the blocks
+are stripes), and the blocks are coloured by their index modulo 3 on each
+cut axis (3, 9 or 27 colours).
 
 A block's rows write only to particles within ``r_list`` of the block (at the
 positions of the list build). Two distinct blocks of one colour are at least
@@ -23,14 +24,32 @@ import numpy as np
 
 from .cell_list import bin_particles
 
+#: fewest blocks of one colour (the parallel width of a pass) before a further
+#: axis is cut: each cut axis triples the colours, i.e. the parallel regions
+#: (and barriers) per pass, which cost dearly on a busy machine
+MIN_BLOCKS_PER_COLOUR = 4
+
 
 def block_grid(L: np.ndarray, dim: int, r_list: float) -> np.ndarray:
-    """Blocks per axis, (3,) int64: a multiple of 3, each block >= ``r_list``
-    wide, or 1 where the axis is shorter than ``3 r_list`` (1 on z in 2D)."""
+    """Blocks per axis, (3,) int64.
+
+    An axis that is cut has a multiple of 3 blocks, each >= ``r_list`` wide;
+    an axis not cut has one. Axes at least ``6 r_list`` long (so that a cut
+    puts two or more blocks in a colour) are cut in order x, y, z until a
+    colour holds at least ``MIN_BLOCKS_PER_COLOUR`` blocks: stripes (3
+    colours) in most boxes, columns (9) or cubes (27) in small ones, one
+    block (serial) in a box under ``6 r_list`` on every axis.
+    """
     nb = np.ones(3, dtype=np.int64)
+    per_colour = 1
     for k in range(dim):
         m = int(np.floor(L[k] / (3.0 * r_list)))
-        nb[k] = 3 * m if m >= 1 else 1
+        if m < 2:
+            continue  # a cut would add colours, not parallel width
+        nb[k] = 3 * m
+        per_colour *= m
+        if per_colour >= MIN_BLOCKS_PER_COLOUR:
+            break
     return nb
 
 
@@ -38,8 +57,9 @@ def colour_order(nb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Blocks grouped by colour: ``(colour_start, colour_blocks)`` in CSR form.
 
     The colour of block ``(bx, by, bz)`` is ``bx%3 + 3 (by%3) + 9 (bz%3)``;
-    within a colour the blocks are in increasing linear index (x fastest),
-    the linear index of ``cell_list.bin_particles``.
+    colours without blocks are left out, and within a colour the blocks are
+    in increasing linear index (x fastest), the linear index of
+    ``cell_list.bin_particles``.
     """
     bz, by, bx = np.meshgrid(
         np.arange(nb[2]), np.arange(nb[1]), np.arange(nb[0]), indexing="ij"
@@ -47,7 +67,8 @@ def colour_order(nb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     colour = ((bx % 3) + 3 * (by % 3) + 9 * (bz % 3)).ravel()
     blocks = np.argsort(colour, kind="stable").astype(np.int64)
     counts = np.bincount(colour, minlength=27)
-    start = np.zeros(28, dtype=np.int64)
+    counts = counts[counts > 0]
+    start = np.zeros(counts.shape[0] + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
     return start, blocks
 
@@ -58,8 +79,8 @@ class ColouredBlocks:
     Attributes:
         nb: (3,) blocks per axis.
         colour_start, colour_blocks: the blocks of colour ``c`` are
-            ``colour_blocks[colour_start[c]:colour_start[c+1]]`` (27 colours;
-            the unused ones are empty).
+            ``colour_blocks[colour_start[c]:colour_start[c+1]]`` (3, 9 or 27
+            colours).
         block_start, block_particles: the particles of block ``b`` are
             ``block_particles[block_start[b]:block_start[b+1]]``, increasing.
     """

@@ -224,6 +224,7 @@ class NeighborList:
         self.r_list = self.r_cut + self.skin
         # half-width cells for the list build: fewer candidates per particle
         self.cells = CellList(self.L, dim, self.r_list, n, reach=2)
+        self.sort_cells = CellList(self.L, dim, self.r_list, n, reach=1)
         self.blocks = ColouredBlocks(self.L, dim, self.r_list, n)
         self.counts = np.zeros(n, dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
@@ -244,10 +245,10 @@ class NeighborList:
         return 2.0 * np.sqrt(d2) + extra > self.skin
 
     def cell_order(self, pos: np.ndarray) -> np.ndarray:
-        """Permutation that sorts particles by block (for memory locality:
-        a block's rows are then a contiguous range)."""
-        self.blocks.build(pos)
-        return self.blocks.block_particles.copy()
+        """Permutation that sorts particles by cell of the list radius (for
+        memory locality; a block's rows then run through its cells in order)."""
+        self.sort_cells.build(pos)
+        return self.sort_cells.cell_particles.copy()
 
     def build(self, pos: np.ndarray, le_offset: float = 0.0) -> None:
         """Rebuild the list for positions ``pos`` (N,3)."""
@@ -321,5 +322,7 @@ class NeighborList:
             + self.cells.cell_of.nbytes
             + self.cells.cell_particles.nbytes
             + self.cells.cell_start.nbytes
+            + self.sort_cells.cell_of.nbytes
+            + self.sort_cells.cell_particles.nbytes
             + self.blocks.memory_bytes
         )

@@ -58,7 +58,7 @@ class Simulation:
         dt: time step; ``None`` picks the recommended step of docs/theory.md section 6.
         seed: seed of the counter-based random numbers (any int >= 0).
         skin: Verlet-list skin [length]; default: about 10 steps of the
-            fastest thermal particles between rebuilds, within [0.1 h, 0.3 h].
+            fastest thermal particles between rebuilds, within [0.15 h, 0.3 h].
         v_flow: the largest imposed flow speed, used for the dt limits.
         force_dt: accept a dt above the stability limit.
         rho_bounds: relative density bounds (rho/rho0) outside which the run
