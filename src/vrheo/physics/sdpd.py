@@ -258,11 +258,9 @@ def compute_sdpd_forces(
             fixed order on any number of threads.
         L, dim, le_offset, le_dv: box, dimension, Lees-Edwards x offset and
             velocity jump (gamma_dot L_y) across the y face, 0 if none.
-        pp: ``sdpd_pair.PairParams`` of the step: h^2, 1/h, the Lucy
-            prefactor of F, the dissipative coefficients
-            a, b (docs/theory.md section 4.2), the noise amplitudes sqrt(2 kT (a+b)/dt),
-            sqrt(2 kT a/dt), the step key of the SDPD random stream and the
-            noise kind.
+        pp: ``sdpd_pair.PairParams`` of the step: h^2, 1/h, the Lucy factor
+            of F, a, b (docs/theory.md section 4.2), the noise amplitudes
+            sqrt(2 kT (a+b)/dt), sqrt(2 kT a/dt), step key, noise kind.
         force: (N,3) output [force].
         want_virial: also accumulate the pair virial of this force pass.
         virial: (N, 27) output when ``want_virial`` (zeroed by the caller),
