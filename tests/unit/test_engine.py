@@ -122,8 +122,8 @@ def run_in_subprocess(tmp_path, threads, seed, dim=2, steps=None):
     code = SCRIPT.format(
         root=root,
         dim=dim,
-        # 2D: 8 blocks wide, several blocks per colour run in parallel
-        edge=8.0 if dim == 2 else 2.5,
+        # 2D: stripes (4 a colour run in parallel); 3D: private row chunks
+        edge=13.0 if dim == 2 else 2.5,
         seed=seed,
         steps=steps,
         out=out,

@@ -389,15 +389,11 @@ def couette_startup_profile(
     ``v = U y/H - (2U/pi) sum_n (-1)^(n+1)/n sin(n pi y/H) exp(-n^2 pi^2 nu t/H^2)``.
     """
     y = np.asarray(y, dtype=np.float64)
-    v = U * y / H
-    for n in range(1, n_terms + 1):
-        v -= (
-            2
-            * U
-            / np.pi
-            * (-1) ** (n + 1)
-            / n
-            * np.sin(n * np.pi * y / H)
-            * np.exp(-(n**2) * np.pi**2 * nu * t / H**2)
-        )
-    return v
+    n = np.arange(1, n_terms + 1, dtype=np.float64)
+    decay = np.exp(-(n**2) * np.pi**2 * nu * t / H**2)
+    # terms below 1e-17 of the first change nothing in double precision
+    keep = decay >= 1e-17 * decay[0]
+    n, decay = n[keep], decay[keep]
+    amp = 2.0 * U / np.pi * np.where(n % 2 == 1, 1.0, -1.0) / n * decay
+    series = np.sin(np.pi * np.multiply.outer(y, n) / H) @ amp
+    return U * y / H - series

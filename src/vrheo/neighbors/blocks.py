@@ -2,20 +2,30 @@
 
 The pair passes visit each pair once (a half Verlet list, ``j > i``) and add
 the pair's share to both ends. To do that in parallel without atomics, and
-with results that do not depend on the number of threads, the box is cut into
-blocks at least ``r_list`` wide (the list radius), ``n_k = 3 floor(L_k / (3
-r_list))`` on each cut axis (``block_grid``: usually x alone, so the blocks
-are stripes), and the blocks are coloured by their index modulo 3 on each
-cut axis (3, 9 or 27 colours).
+with results that do not depend on the number of threads, there are two
+layouts, chosen from the box alone (``block_grid``):
 
-A block's rows write only to particles within ``r_list`` of the block (at the
-positions of the list build). Two distinct blocks of one colour are at least
-two block widths apart on some axis, periodic and Lees-Edwards images
-included (the sliding image shifts both blocks alike), so those regions do
-not overlap: the blocks of one colour can run in parallel. Colours run one
-after the other, and the rows of a block in index order, so every particle's
-sum is accumulated in one fixed order: bitwise the same on any number of
-threads. ARCHITECTURE.md, "Parallelism and reproducibility".
+- Stripes. A box whose longest axis is at least ``3 MIN_BLOCKS_PER_COLOUR
+  r_list`` long (the list radius) is cut along that axis into ``n = 3
+  floor(L / (3 r_list))`` stripes at least ``r_list`` wide, coloured by their
+  index modulo 3. A stripe's rows write only to particles within ``r_list``
+  of the stripe (at the positions of the list build); two stripes of one
+  colour are two stripe widths apart, periodic images included, so the
+  stripes of one colour run in parallel, the 3 colours one after the other.
+  In a Lees-Edwards box the stripes are cut along y or z, never x (the image
+  across the y faces slides along x).
+- Private chunks. A smaller box is not cut: its rows are split into
+  ``PRIVATE_CHUNKS`` runs of about equal list length, each writing to its own
+  scatter buffer (``scatter_d``, ``scatter_f``), and the pair passes sum the
+  buffers of every particle in chunk order afterwards. One parallel region a
+  pass instead of one per colour, which a small box (short passes, where
+  every barrier shows) needs; the buffers cost ``32 PRIVATE_CHUNKS`` bytes a
+  particle, in such boxes only.
+
+Either way the rows of a block run in index order and the blocks and chunks do
+not depend on the thread count, so every particle's sum is accumulated in one
+fixed order: bitwise the same on any number of threads. ARCHITECTURE.md,
+"Parallelism and reproducibility".
 """
 
 from __future__ import annotations
@@ -24,32 +34,35 @@ import numpy as np
 
 from .cell_list import bin_particles
 
-#: fewest blocks of one colour (the parallel width of a pass) before a further
-#: axis is cut: each cut axis triples the colours, i.e. the parallel regions
-#: (and barriers) per pass, which cost dearly on a busy machine
+#: fewest stripes of one colour (the parallel width of a pass) for the stripe
+#: layout; a box too short for it runs private chunks
 MIN_BLOCKS_PER_COLOUR = 4
 
+#: row chunks of a box without stripes, each with a private scatter buffer
+#: (the parallel width there; fixed, so the sums do not depend on the threads)
+PRIVATE_CHUNKS = 8
 
-def block_grid(L: np.ndarray, dim: int, r_list: float) -> np.ndarray:
-    """Blocks per axis, (3,) int64.
 
-    An axis that is cut has a multiple of 3 blocks, each >= ``r_list`` wide;
-    an axis not cut has one. Axes at least ``6 r_list`` long (so that a cut
-    puts two or more blocks in a colour) are cut in order x, y, z until a
-    colour holds at least ``MIN_BLOCKS_PER_COLOUR`` blocks: stripes (3
-    colours) in most boxes, columns (9) or cubes (27) in small ones, one
-    block (serial) in a box under ``6 r_list`` on every axis.
+def block_grid(
+    L: np.ndarray, dim: int, r_list: float, sliding: bool = False
+) -> np.ndarray:
+    """Blocks per axis, (3,) int64: ``3 floor(L_k / (3 r_list))`` stripes on
+    the longest axis ``k`` (the first of equal ones) when that gives at least
+    ``MIN_BLOCKS_PER_COLOUR`` stripes a colour, else one block (private
+    chunks).
+
+    ``sliding``: a Lees-Edwards box, whose image across the y faces is shifted
+    along x: a pair across those faces joins particles at unrelated x, so
+    stripes along x would not be independent; x is never cut there.
     """
     nb = np.ones(3, dtype=np.int64)
-    per_colour = 1
-    for k in range(dim):
-        m = int(np.floor(L[k] / (3.0 * r_list)))
-        if m < 2:
-            continue  # a cut would add colours, not parallel width
+    lengths = np.asarray(L[:dim], dtype=np.float64).copy()
+    if sliding:
+        lengths[0] = 0.0
+    k = int(np.argmax(lengths))
+    m = int(np.floor(L[k] / (3.0 * r_list)))
+    if m >= MIN_BLOCKS_PER_COLOUR:
         nb[k] = 3 * m
-        per_colour *= m
-        if per_colour >= MIN_BLOCKS_PER_COLOUR:
-            break
     return nb
 
 
@@ -79,28 +92,48 @@ class ColouredBlocks:
     Attributes:
         nb: (3,) blocks per axis.
         colour_start, colour_blocks: the blocks of colour ``c`` are
-            ``colour_blocks[colour_start[c]:colour_start[c+1]]`` (3, 9 or 27
-            colours).
+            ``colour_blocks[colour_start[c]:colour_start[c+1]]`` (3 colours
+            of stripes, or one of private chunks).
         block_start, block_particles: the particles of block ``b`` are
             ``block_particles[block_start[b]:block_start[b+1]]``, increasing.
+        private: no stripes: ``PRIVATE_CHUNKS`` row chunks (one colour)
+            with private buffers instead.
+        scatter_d, scatter_f: (chunks, N) and (chunks, N, 3) scatter buffers
+            of the density and force passes when ``private``, else empty
+            (0, 1) and (0, 1, 3): the pair passes test ``shape[0] > 0``.
     """
 
-    def __init__(self, L: np.ndarray, dim: int, r_list: float, n: int) -> None:
+    def __init__(
+        self, L: np.ndarray, dim: int, r_list: float, n: int, sliding: bool = False
+    ) -> None:
         self.L = np.asarray(L, dtype=np.float64)
         self.dim = dim
-        self.nb = block_grid(self.L, dim, r_list)
-        self.colour_start, self.colour_blocks = colour_order(self.nb)
+        self.nb = block_grid(self.L, dim, r_list, sliding)
         n_blocks = int(np.prod(self.nb))
+        self.private = n_blocks == 1
+        if self.private:
+            self.colour_start = np.array([0, PRIVATE_CHUNKS], dtype=np.int64)
+            self.colour_blocks = np.arange(PRIVATE_CHUNKS, dtype=np.int64)
+            n_blocks = PRIVATE_CHUNKS
+        else:
+            self.colour_start, self.colour_blocks = colour_order(self.nb)
         self.block_start = np.zeros(n_blocks + 1, dtype=np.int64)
         self.block_of = np.zeros(n, dtype=np.int32)
         self.block_particles = np.zeros(n, dtype=np.int32)
+        self.scatter_d = np.zeros((0, 1))
+        self.scatter_f = np.zeros((0, 1, 3))
 
-    def build(self, pos: np.ndarray) -> None:
-        """Sort the particles of ``pos`` (N,3) into blocks (counting sort)."""
+    def build(self, pos: np.ndarray, start: np.ndarray) -> None:
+        """Sort the particles of ``pos`` (N,3) into blocks (counting sort);
+        in a one-block box, cut the rows into chunks of about equal length
+        in the list ``start`` (CSR offsets of the build)."""
         n = pos.shape[0]
         if self.block_of.shape[0] != n:
             self.block_of = np.zeros(n, dtype=np.int32)
             self.block_particles = np.zeros(n, dtype=np.int32)
+        if self.private:
+            self._chunk_rows(start)
+            return
         bin_particles(
             pos,
             self.L,
@@ -111,6 +144,22 @@ class ColouredBlocks:
             self.block_particles,
         )
 
+    def _chunk_rows(self, start: np.ndarray) -> None:
+        """Rows 0..N-1 in ``PRIVATE_CHUNKS`` runs of about equal list length."""
+        n = self.block_particles.shape[0]
+        self.block_particles[:] = np.arange(n, dtype=np.int32)
+        target = np.linspace(0.0, float(start[n]), PRIVATE_CHUNKS + 1)
+        bounds = np.searchsorted(start[: n + 1], target[1:-1], side="left")
+        self.block_start[0] = 0
+        self.block_start[1:-1] = bounds
+        self.block_start[-1] = n
+        self.block_of[:] = np.repeat(
+            np.arange(PRIVATE_CHUNKS, dtype=np.int32), np.diff(self.block_start)
+        )
+        if self.scatter_d.shape[1] != n:
+            self.scatter_d = np.zeros((PRIVATE_CHUNKS, n))
+            self.scatter_f = np.zeros((PRIVATE_CHUNKS, n, 3))
+
     @property
     def memory_bytes(self) -> int:
         """Bytes held by the block arrays."""
@@ -120,4 +169,6 @@ class ColouredBlocks:
             + self.block_particles.nbytes
             + self.colour_start.nbytes
             + self.colour_blocks.nbytes
+            + self.scatter_d.nbytes
+            + self.scatter_f.nbytes
         )

@@ -200,7 +200,8 @@ class NeighborList:
             kernel support h). skin: extra list radius; the list is rebuilt
             when a particle has moved more than skin/2.
         n: number of particles. capacity: initial neighbour capacity per
-            particle (grown automatically on overflow).
+            particle (grown automatically on overflow). sliding: a
+            Lees-Edwards box (``neighbors.blocks.block_grid``).
 
     Attributes:
         start, idx: the CSR list, ``idx[start[i]:start[i+1]]`` the ``j > i``
@@ -216,6 +217,7 @@ class NeighborList:
         skin: float,
         n: int,
         capacity: int = 64,
+        sliding: bool = False,
     ) -> None:
         self.L = np.asarray(L, dtype=np.float64)
         self.dim = dim
@@ -225,7 +227,7 @@ class NeighborList:
         # half-width cells for the list build: fewer candidates per particle
         self.cells = CellList(self.L, dim, self.r_list, n, reach=2)
         self.sort_cells = CellList(self.L, dim, self.r_list, n, reach=1)
-        self.blocks = ColouredBlocks(self.L, dim, self.r_list, n)
+        self.blocks = ColouredBlocks(self.L, dim, self.r_list, n, sliding)
         self.counts = np.zeros(n, dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
         self.idx = np.zeros(max(1, n * capacity), dtype=np.int32)
@@ -293,7 +295,7 @@ class NeighborList:
             self.start,
             self.idx,
         )
-        self.blocks.build(pos)
+        self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
         self.n_builds += 1
 

@@ -36,38 +36,30 @@ from .sdpd_pair import pair_row, pair_separation, sdpd_pair
 
 
 @njit(parallel=True, cache=True)
+def _add_chunks(scatter, out):
+    """``out[q] += sum_b scatter[b, q]``, the chunks in order (``scatter``
+    (chunks, M), ``out`` (M,)): the private buffers of a pair pass."""
+    for q in prange(out.shape[0]):
+        s = 0.0
+        for b in range(scatter.shape[0]):
+            s += scatter[b, q]
+        out[q] += s
+
+
+@njit(parallel=True, cache=True)
 def compute_density(
-    pos,
-    mass,
-    start,
-    idx,
-    colour_start,
-    colour_blocks,
-    block_start,
-    block_particles,
-    L,
-    dim,
-    le_offset,
-    h2,
-    inv_h,
-    w0,
-    inv_rho0,
-    B,
-    pb,
-    rho_min,
-    rho_max,
-    d,
-    p,
-    P,
-    inv_d,
-    inv_sqrt_d,
-):
+    pos, mass, start, idx, colour_start, colour_blocks, block_start,
+    block_particles, scatter_d, L, dim, le_offset, h2, inv_h, w0, inv_rho0, B,
+    pb, rho_min, rho_max, d, p, P, inv_d, inv_sqrt_d,
+):  # fmt: skip
     """Number density by summation (self term included), Tait pressure.
 
     ``d_i = sum_j W(r_ij)`` over the half list ``start, idx``: each pair adds
     its kernel value to both ends, the coloured blocks ``colour_start,
     colour_blocks, block_start, block_particles`` (``neighbors.blocks``) one
-    colour at a time, so the sums do not depend on the thread count.
+    colour at a time, so the sums do not depend on the thread count; in a
+    box without stripes into the private buffers ``scatter_d`` (chunks, N),
+    summed in chunk order.
 
     Writes ``d`` [1/length^D], ``p`` [stress], ``P = p/d^2``, ``1/d`` and
     ``1/sqrt(d)`` (used by the force driver). Returns the
@@ -75,11 +67,13 @@ def compute_density(
     ``[rho_min, rho_max]`` (an instability guard; integer, so deterministic).
     """
     n = pos.shape[0]
-    for i in prange(n):
-        d[i] = w0
+    private = scatter_d.shape[0] > 0
+    d[:] = w0
+    scatter_d[:] = 0.0
     for c in range(colour_start.shape[0] - 1):
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
+            acc = scatter_d[b] if private else d
             for s_ in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s_]
                 xi = pos[i, 0]
@@ -97,8 +91,10 @@ def compute_density(
                         math.sqrt(dx * dx + dy * dy + dz * dz), inv_h, w0
                     )
                     s += w
-                    d[j] += w
-                d[i] += s
+                    acc[j] += w
+                acc[i] += s
+    if private:
+        _add_chunks(scatter_d, d)
     bad = 0
     for i in prange(n):
         s = d[i]
@@ -219,29 +215,10 @@ def _force_row(
 
 @njit(parallel=True, cache=True)
 def compute_sdpd_forces(
-    pos,
-    vel,
-    d,
-    P,
-    inv_d,
-    inv_sqrt_d,
-    tag,
-    frozen,
-    start,
-    idx,
-    colour_start,
-    colour_blocks,
-    block_start,
-    block_particles,
-    L,
-    dim,
-    le_offset,
-    le_dv,
-    pp,
-    force,
-    want_virial,
-    virial,
-):
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
+    le_dv, pp, force, want_virial, virial,
+):  # fmt: skip
     """SDPD pair forces on every mobile particle (each pair once, both ends).
 
     Args:
@@ -255,7 +232,8 @@ def compute_sdpd_forces(
         colour_start, colour_blocks, block_start, block_particles: the
             coloured blocks of the list (``neighbors.blocks``): one colour at
             a time, its blocks in parallel, so every force is summed in one
-            fixed order on any number of threads.
+            fixed order on any number of threads; ``scatter_f`` (chunks,
+            N, 3) the private buffers of a box without stripes, else empty.
         L, dim, le_offset, le_dv: box, dimension, Lees-Edwards x offset and
             velocity jump (gamma_dot L_y) across the y face, 0 if none.
         pp: ``sdpd_pair.PairParams`` of the step: h^2, 1/h, the Lucy factor
@@ -272,27 +250,29 @@ def compute_sdpd_forces(
             separate pass [force length].
     """
     n = pos.shape[0]
-    for i in prange(n):
-        force[i, 0] = 0.0
-        force[i, 1] = 0.0
-        force[i, 2] = 0.0
+    private = scatter_f.shape[0] > 0
+    force[:] = 0.0
+    scatter_f[:] = 0.0
     for c in range(colour_start.shape[0] - 1):
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
+            acc = scatter_f[b] if private else force
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _force_row(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, idx, L, le_offset, le_dv, pp, force, want_virial,
+                        start, idx, L, le_offset, le_dv, pp, acc, want_virial,
                         virial,
                     )  # fmt: skip
                 else:
                     _force_row(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, idx, L, le_offset, le_dv, pp, force, want_virial,
+                        start, idx, L, le_offset, le_dv, pp, acc, want_virial,
                         virial,
                     )  # fmt: skip
+    if private:
+        _add_chunks(scatter_f.reshape(scatter_f.shape[0], 3 * n), force.reshape(3 * n))
     for i in prange(n):
         if frozen[i] != 0:
             force[i, 0] = 0.0

@@ -45,6 +45,8 @@ class LeesEdwardsSimulation(Simulation):
             defaults to ``|gamma_dot| L_y / 2``.
     """
 
+    SLIDING_Y_FACES = True
+
     def __init__(
         self,
         state,

@@ -71,6 +71,10 @@ class Simulation:
             docs/validation.md.
     """
 
+    #: the image across the y faces slides along x (Lees-Edwards): the pair
+    #: passes' stripes must not be cut along x (``neighbors.blocks``)
+    SLIDING_Y_FACES = False
+
     def __init__(
         self,
         state: State,
@@ -105,7 +109,9 @@ class Simulation:
             raise ConfigError("skin", skin, "a skin >= 0")
         self.rho_bounds = (rho_bounds[0] * fluid.rho0, rho_bounds[1] * fluid.rho0)
         self.L = state.box.L3
-        self.nlist = NeighborList(self.L, state.dim, fluid.h, self.skin, state.n)
+        self.nlist = NeighborList(
+            self.L, state.dim, fluid.h, self.skin, state.n, sliding=self.SLIDING_Y_FACES
+        )
         # post-step operations: (category rank, insertion number, trigger, op)
         self._scheduled: list[tuple[int, int, Trigger, Operation]] = []
         self._operations: tuple[Operation, ...] = ()  # in run order
@@ -211,6 +217,7 @@ class Simulation:
             nl.start,
             nl.idx,
             *nl.block_arrays,
+            nl.blocks.scatter_d,
             self.L,
             st.dim,
             self.le_offset,
@@ -294,6 +301,7 @@ class Simulation:
             nl.start,
             nl.idx,
             *nl.block_arrays,
+            nl.blocks.scatter_f,
             self.L,
             st.dim,
             self.le_offset,
