@@ -254,11 +254,14 @@ def green_kubo(dt: float, steps: int, seed: int, blocks: int = 8) -> dict:
 def test_green_kubo_viscosity_ci():
     """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 80 000 steps in
     32 blocks, integral to t = 0.05 (where it has reached its plateau):
-    eta_0 = the fluid's eta; CI precision 15 % (target 5 %: slow)."""
+    eta_0 = the fluid's eta; CI precision 20 %, as the slow test (target
+    5 %: not resolved). The error of a Green-Kubo integral is set by the run
+    length (~4.4 % here, so 3 sigma of Student's t is ~15 %): a 15 % bound
+    failed on trajectories whose error came out a little larger."""
     res = green_kubo(5e-4, 81000, run_seed(500), blocks=32)
     r = mwe(res["eta_0_green_kubo_over_eta"])
     print(f"\nGreen-Kubo eta_0/eta_in = {r}")
-    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.15,
+    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.20,
                 n_sigma=t_sigma(31))  # fmt: skip
 
 
@@ -316,11 +319,14 @@ CREEP_RATE = MeanWithError(3.123 / (ETA * 1.041), 3.123 / (ETA * 1.041) * 0.010 
 def test_newtonian_creep_rate_ci():
     """Creep at sigma_0 = 3.123 from a first guess 50 % too fast: after 5
     controller times the rate is sigma_0/eta_fluid = 1.0; 8000 steps, CI
-    precision 10 % (target 3 %: slow)."""
+    precision 13 % (target 3 %: slow). The rate's own error bar scatters
+    from run to run and hardly shrinks with the run length (0.024 and 0.034
+    at 8000 steps, 0.036 at 12 000 on one seed; 0.023-0.038 over the slow
+    test's four 12 000-step replicas), so the CI precision allows 0.042."""
     res = creep(8000, 1300, run_seed(600))
     r = mwe(res["creep_rate"])
     print(f"\ncreep rate = {r} (flat flow curve: {CREEP_RATE})")
-    check_close("creep rate", r, CREEP_RATE, max_tol=0.10)
+    check_close("creep rate", r, CREEP_RATE, max_tol=0.13)
 
 
 @pytest.mark.validation
