@@ -70,7 +70,7 @@ def test_blocks_of_one_colour_touch_disjoint_particles(rng, dim, edges, offset):
     assert sorted(bp.tolist()) == list(range(n))
 
 
-def _forces(threads, edges, dim):
+def _forces(threads, edges, dim, gamma_dot=0.0):
     numba.set_num_threads(threads)
     box = vr.Box(edges[:dim])
     pos = vr.lattice_positions(box, 0.2)
@@ -79,7 +79,10 @@ def _forces(threads, edges, dim):
     m = box.volume / n
     st = vr.State(box, pos, vr.maxwell_boltzmann(n, dim, 1.0, m, 5), mass=m)
     fluid = vr.SDPDFluid(dim=dim, h=0.8, eta=3.0, c=80.0, kT=1.0)
-    sim = vr.Simulation(st, fluid, dt=2e-4, seed=5)
+    if gamma_dot:
+        sim = vr.LeesEdwardsSimulation(st, fluid, gamma_dot, dt=2e-4, seed=5)
+    else:
+        sim = vr.Simulation(st, fluid, dt=2e-4, seed=5)
     sim.run(3)
     return sim.state.by_tag("vel").copy(), sim.state.by_tag("force").copy()
 
@@ -149,3 +152,21 @@ def test_private_chunks_are_bitwise_identical_on_one_and_two_threads():
     finally:
         numba.set_num_threads(before)
     assert np.array_equal(v1, v2) and np.array_equal(f1, f2)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+def test_sheared_box_is_striped_across_y_and_bitwise_on_one_and_two_threads():
+    """A Lees-Edwards box long in x is striped along y, never x (the image
+    across the y faces slides along x), and runs bitwise on 1 and 2 threads."""
+    before = numba.get_num_threads()
+    try:
+        v1, f1 = _forces(1, (16.0, 13.0), 2, gamma_dot=20.0)
+        v2, f2 = _forces(2, (16.0, 13.0), 2, gamma_dot=20.0)
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(v1, v2) and np.array_equal(f1, f2)
+    box = vr.Box((16.0, 13.0))
+    st = vr.State(box, vr.lattice_positions(box, 0.4), mass=0.16)
+    fluid = vr.SDPDFluid(dim=2, h=0.8, eta=3.0, c=80.0, kT=1.0)
+    nb = vr.LeesEdwardsSimulation(st, fluid, 20.0, dt=2e-4).nlist.blocks.nb
+    assert nb[0] == 1 and nb[1] >= 12
