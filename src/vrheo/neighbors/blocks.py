@@ -147,16 +147,14 @@ class ColouredBlocks:
     def _chunk_rows(self, start: np.ndarray) -> None:
         """Rows 0..N-1 in ``PRIVATE_CHUNKS`` runs of about equal list length."""
         n = self.block_particles.shape[0]
-        self.block_particles[:] = np.arange(n, dtype=np.int32)
         target = np.linspace(0.0, float(start[n]), PRIVATE_CHUNKS + 1)
         bounds = np.searchsorted(start[: n + 1], target[1:-1], side="left")
         self.block_start[0] = 0
         self.block_start[1:-1] = bounds
         self.block_start[-1] = n
-        self.block_of[:] = np.repeat(
-            np.arange(PRIVATE_CHUNKS, dtype=np.int32), np.diff(self.block_start)
-        )
         if self.scatter_d.shape[1] != n:
+            # rows in index order: set once per particle count
+            self.block_particles[:] = np.arange(n, dtype=np.int32)
             self.scatter_d = np.zeros((PRIVATE_CHUNKS, n))
             self.scatter_f = np.zeros((PRIVATE_CHUNKS, n, 3))
 
