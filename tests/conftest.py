@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 import vrheo as vr
+
+#: set in pytest-xdist worker processes
+XDIST_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
 
 PAPER = {"rho0": 1.0, "dx": 0.2, "h": 0.8, "eta": 3.0, "c": 80.0, "kT": 1.0}
 
@@ -48,16 +53,33 @@ def fluid_sim_factory():
     return make_fluid_sim
 
 
-@pytest.fixture(autouse=True)
-def _all_numba_threads():
-    """Every test starts with all Numba threads: an experiment or a micro
-    cell with ``run.threads = 1`` sets the process's thread count, and a
-    later test that builds a Simulation directly would run on one thread."""
-    import os
-
+def _default_threads() -> int:
+    """Numba threads a test starts with: all of them, or one under pytest-xdist
+    (``pytest -n 2``: two worker processes of one thread each fill two cores
+    and keep both busy while the other compiles a kernel). Tests that compare
+    thread counts set them themselves; NUMBA_NUM_THREADS stays the machine's."""
     import numba
 
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    if XDIST_WORKER:
+        return 1
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def pytest_configure(config):
+    # experiments run with $VRHEO_THREADS threads unless run.threads says
+    # otherwise; CLI subprocesses inherit it
+    if XDIST_WORKER:
+        os.environ.setdefault("VRHEO_THREADS", "1")
+
+
+@pytest.fixture(autouse=True)
+def _default_numba_threads():
+    """Every test starts with the default Numba threads: an experiment or a
+    micro cell with ``run.threads = 1`` sets the process's thread count, and a
+    later test that builds a Simulation directly would run on one thread."""
+    import numba
+
+    numba.set_num_threads(_default_threads())
     before = os.environ.get("NUMBA_NUM_THREADS")
     yield
     # Numba re-reads NUMBA_NUM_THREADS at every compilation and raises once its
