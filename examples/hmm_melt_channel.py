@@ -77,19 +77,26 @@ def part_hmm(out: Path, quick: bool) -> None:
     (out / "hmm.json").write_text(json.dumps(rec, default=float))
 
 
-def part_cell_check(out: Path, quick: bool) -> None:
+def part_cell_check(out: Path, quick: bool, chain_mode: str | None = None) -> None:
     """One melt cell in steady shear at rate 3, whole core against a core
-    measured 1h inside its edges (measurement.core_margin = 0.8): the
-    chains near the shell, deformed by its velocity resets, against the
-    rest (compare Lees-Edwards, 6.08 +- 0.09 at this rate)."""
+    measured 1h inside its edges (measurement.core_margin = 0.8), with the
+    centre-of-mass reset of chains in the shell and with the bead reset
+    (``chain_mode``: one of them; default both): the bead reset deforms the
+    chains near the shell (compare Lees-Edwards, 6.08 +- 0.09 at this rate)."""
     import warnings
 
     rows = []
-    for margin in (0.0, 0.8):
+    modes = [chain_mode] if chain_mode else ["centre_of_mass", "beads"]
+    for mode, margin in [(m, c) for m in modes for c in (0.0, 0.8)]:
         cell = MicroCell.from_parts(
             fluid=FLUID,
             geometry={"dim": 2, "l": [4.8], "l_bc": 1.6, "l_0": 1.6, "dx": 0.2},
-            flow={"preset": "simple_shear", "gamma_dot": 4.0, "N_u": 10},
+            flow={
+                "preset": "simple_shear",
+                "gamma_dot": 4.0,
+                "N_u": 10,
+                "chain_imposition": mode,
+            },
             run={"seed": 21, "threads": 1, "dt": DT},
             measurement={"sample_every": 5, "bins": 1, "core_margin": margin},
         )
@@ -99,10 +106,12 @@ def part_cell_check(out: Path, quick: bool) -> None:
             cell.advance(L, 0.05 if quick else 1.0)
             r = cell.advance(L, 0.1 if quick else 8.0)
         eta, err = r.stress[0, 1] / 3.0, r.stress_error[0, 1] / 3.0
-        rows.append({"core_margin": margin, "eta": float(eta), "error": float(err),
+        rows.append({"chain_imposition": mode, "core_margin": margin,
+                     "eta": float(eta), "error": float(err),
                      "n_eff": float(r.n_eff)})  # fmt: skip
-        print(rows[-1])
-    (out / "cell_check.json").write_text(json.dumps(rows, indent=1))
+        print(rows[-1], flush=True)
+    name = f"cell_check_{chain_mode}.json" if chain_mode else "cell_check.json"
+    (out / name).write_text(json.dumps(rows, indent=1))
 
 
 def part_direct(out: Path, quick: bool, replicas: int) -> None:
@@ -253,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="all parts, ~1 minute")
     ap.add_argument("--replicas", type=int, default=4)
     ap.add_argument("--out", default="hmm_melt_out")
+    ap.add_argument(
+        "--chain-imposition", choices=("centre_of_mass", "beads"), default=None,
+        help="cell-check: one shell reset of chains (default: both)",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -261,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         if p == "hmm":
             part_hmm(out, args.quick)
         elif p == "cell-check":
-            part_cell_check(out, args.quick)
+            part_cell_check(out, args.quick, args.chain_imposition)
         elif p == "direct":
             part_direct(out, args.quick, 2 if args.quick else args.replicas)
         else:

@@ -195,6 +195,7 @@ def boundary_flow(
         keep_peculiar=flow.keep_peculiar,
         buffer_kT=flow.buffer_kT,
         check_div=False,
+        chain_mode=flow.chain_imposition,
     )
     return domain, field, state, imposition
 

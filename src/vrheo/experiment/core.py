@@ -124,6 +124,7 @@ class Experiment:
             protocol_amplitude(cfg, self.derived.n_steps, self.derived.dt)
         )
         imposition = self._build_simulation()
+        self.imposition = imposition
         if self.bonds is not None:
             self.sim.add(self.bonds)  # right after the SDPD pair forces
         self.chains = self._chain_sampler()
@@ -188,6 +189,8 @@ class Experiment:
                 )
                 self.streaming = self.field.evaluate
                 self.bonds = self._chains_on(state)
+                if self.bonds is not None:  # the shell resets chains whole
+                    imposition.chain_tags = self.bonds.chain_tags
                 self.sim = Simulation(state, self.fluid, **sim_kw)
                 if isinstance(self.field, ClockedField | GradientSchedule):
                     sim = self.sim
@@ -490,3 +493,5 @@ class Experiment:
             self.bonds.bonds = bonds
             self.bonds.chain_tags = tags
             self.chains.chain_tags = tags
+            if self.imposition is not None:
+                self.imposition.chain_tags = tags

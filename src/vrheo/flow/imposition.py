@@ -27,6 +27,12 @@ of the Omega_bc particles in the same cell ``c`` (cubic cells of edge ~h),
 which restores ``<v>_c = v_bar`` and removes only the cell's centre-of-mass
 fluctuation (a fraction ``1/n_c`` of its thermal energy).
 
+Chains (``chain_tags`` set, ``chain_mode = "centre_of_mass"``): a chain whose
+centre of mass lies in Omega_bc is reset as a whole at its centre, its beads'
+velocities relative to the centre kept (``flow.chain_reset``); chain beads are
+left out of the bead-wise reset. ``chain_mode = "beads"`` resets chain beads
+like any other particle.
+
 Buffer thermostat (``buffer_kT`` not None): every ``buffer_period`` steps
 the peculiar velocities of the mobile buffer particles are resampled about
 their cell's mean velocity ``u_c`` (mass-weighted, cells of edge ~h) with a
@@ -53,6 +59,7 @@ from numba import njit
 
 from ..errors import ConfigError
 from ..rng import STREAM_THERMOSTAT, STREAM_VELOCITY_RESET, particle_gaussians
+from .chain_reset import chain_centres, chain_rows, reset_chain_velocities
 from .domain import REGION_BC, REGION_BUFFER, FlowDomain, classify_regions
 from .fields import VelocityField, as_field, check_divergence
 
@@ -116,6 +123,10 @@ def _cell_grid(lengths: np.ndarray, dim: int, target: float):
     return cell, ncell
 
 
+#: how chains are reset in Omega_bc
+CHAIN_MODES = ("beads", "centre_of_mass")
+
+
 class VelocityImposition:
     """Post-step operation imposing ``v_bar`` in Omega_bc every ``period`` steps.
 
@@ -135,6 +146,11 @@ class VelocityImposition:
             kernel support h of the fluid.
         seed: seed of the random streams, default the simulation's seed.
         check_div: warn if ``field`` is not divergence-free on Omega_bc's box.
+        chain_tags: (n_chains, N_chain) tags of the chains in chain order, or
+            None (no chains; settable later).
+        chain_mode: ``"centre_of_mass"`` (reset chains whose centre is in
+            Omega_bc as a whole, ``flow.chain_reset``) or ``"beads"`` (reset
+            their beads like single particles).
 
     Attributes:
         n_impositions: number of Omega_bc resets done.
@@ -156,6 +172,8 @@ class VelocityImposition:
         cell_size: float | None = None,
         seed: int | None = None,
         check_div: bool = True,
+        chain_tags: np.ndarray | None = None,
+        chain_mode: str = "beads",
     ) -> None:
         if not (isinstance(period, int | np.integer) and period >= 1):
             raise ConfigError("period", period, "an integer number of steps >= 1")
@@ -169,6 +187,15 @@ class VelocityImposition:
             raise ConfigError("buffer_kT", buffer_kT, "a thermal energy >= 0 or None")
         if cell_size is not None and not cell_size > 0:
             raise ConfigError("cell_size", cell_size, "a length > 0")
+        if chain_mode not in CHAIN_MODES:
+            raise ConfigError("chain_mode", chain_mode, f"one of {CHAIN_MODES}")
+        if chain_mode == "centre_of_mass" and keep_peculiar:
+            raise ConfigError(
+                "keep_peculiar",
+                keep_peculiar,
+                "false with the centre-of-mass chain reset (it draws the "
+                "chains' centre velocities)",
+            )
         self.domain = domain
         self.field: VelocityField = as_field(field, domain.dim)
         # the loop calls us every gcd-compatible step: fire on both triggers
@@ -184,6 +211,8 @@ class VelocityImposition:
         self.buffer_kT = buffer_kT
         self.cell_size = cell_size
         self.seed = seed
+        self.chain_tags = chain_tags
+        self.chain_mode = chain_mode
         self.n_impositions = 0
         self.n_thermostat = 0
         self.last_counts = np.zeros(3, dtype=np.int64)
@@ -229,8 +258,12 @@ class VelocityImposition:
         region = self.classify(st)
         mobile = st.frozen == 0
         if st.step % self.imposition_period == 0:
-            rows = np.flatnonzero((region == REGION_BC) & mobile)
-            self.impose(st, rows)
+            reset = (region == REGION_BC) & mobile
+            if self.chain_tags is not None and self._chains_whole():
+                beads = chain_rows(st.index_of_tag, self.chain_tags)
+                reset[beads.ravel()] = False
+                self.impose_chains(sim, beads)
+            self.impose(st, np.flatnonzero(reset))
             self.n_impositions += 1
         if self.buffer_kT is not None and st.step % self.buffer_period == 0:
             rows = np.flatnonzero((region == REGION_BUFFER) & mobile)
@@ -261,6 +294,42 @@ class VelocityImposition:
         xi = particle_gaussians(self.seed, STREAM_VELOCITY_RESET, st.step, tags, dim)
         sigma = np.sqrt(self.kT / mass[rows])
         vel[rows, :dim] = vbar[:, :dim] + sigma[:, None] * xi
+
+    def _chains_whole(self) -> bool:
+        return (
+            self.chain_mode == "centre_of_mass"
+            and self.chain_tags is not None
+            and self.chain_tags.size > 0
+        )
+
+    def impose_chains(self, sim: SimulationView, beads: np.ndarray) -> None:
+        """Reset the chains whose centre of mass is in Omega_bc as a whole:
+        ``v_i += v_bar(R_c) + delta V_c - V_c`` (``flow.chain_reset``).
+        ``beads``: (n_chains, N_chain) rows of every chain's beads."""
+        st = sim.state
+        d = self.domain
+        ct = self.chain_tags
+        assert ct is not None
+        n = ct.shape[0]
+        com = np.empty((n, 3))
+        vcom = np.empty((n, 3))
+        mtot = np.empty(n)
+        chain_centres(
+            st.pos, st.vel, st.mass, st.index_of_tag, ct, sim.L, d.dim, com,
+            vcom, mtot,
+        )  # fmt: skip
+        where = np.empty(n, dtype=np.int8)
+        classify_regions(com, d.core_lo, d.core_hi, d.bc_lo, d.bc_hi, d.dim, where)
+        sel = (where == REGION_BC) & np.all(st.frozen[beads] == 0, axis=1)
+        if not sel.any():
+            return
+        target = np.zeros((int(sel.sum()), 3))
+        target[:, : d.dim] = self.field(com[sel])[:, : d.dim]
+        xi = particle_gaussians(
+            self.seed, STREAM_VELOCITY_RESET, st.step, ct[sel, 0], d.dim
+        )
+        target[:, : d.dim] += np.sqrt(self.kT / mtot[sel])[:, None] * xi
+        reset_chain_velocities(st.vel, beads[sel], vcom[sel], target, d.dim)
 
     def thermostat(self, st: State, rows: np.ndarray) -> None:
         """Momentum-conserving cell resampling of the buffer at ``buffer_kT``."""

@@ -492,6 +492,40 @@ def _check_length(cfg: ExperimentConfig, found: list[Problem]) -> list[Problem]:
     return out
 
 
+def _chain_exclusions(cfg: ExperimentConfig) -> list[Problem]:
+    """Keys that cannot go with ``[fluid.chains]``."""
+    g = cfg.geometry
+    out: list[Problem] = []
+    if g.walls:
+        out.append(
+            Problem(
+                "geometry.walls",
+                "...",
+                "no walls with fluid.chains: the walls are frozen from the "
+                "fluid and would pin chain beads (remove one of the two)",
+            )
+        )
+    if cfg.flow.keep_peculiar and cfg.flow.chain_imposition == "centre_of_mass":
+        out.append(
+            Problem(
+                "flow.chain_imposition",
+                cfg.flow.chain_imposition,
+                "'beads' when flow.keep_peculiar = true (the centre-of-mass reset "
+                "draws the chains' centre velocities), or keep_peculiar = false",
+            )
+        )
+    if cfg.measurement.tracer_radius is not None:
+        out.append(
+            Problem(
+                "measurement.tracer_radius",
+                cfg.measurement.tracer_radius,
+                "no tracer droplet with fluid.chains: both label particles by "
+                "type (remove one of the two)",
+            )
+        )
+    return out
+
+
 def check_chains(cfg: ExperimentConfig) -> list[Problem]:
     """Cross-field checks of ``[fluid.chains]`` (docs/theory.md section 9)."""
     ch = cfg.fluid.chains
@@ -529,24 +563,7 @@ def check_chains(cfg: ExperimentConfig) -> list[Problem]:
         )
     elif not all(math.isfinite(x) for x in d) or (len(d) == 3 and D == 2 and d[2]):
         out.append(Problem(f"{pre}.direction", d, f"finite numbers, in {D}D"))
-    if g.walls:
-        out.append(
-            Problem(
-                "geometry.walls",
-                "...",
-                "no walls with fluid.chains: the walls are frozen from the "
-                "fluid and would pin chain beads (remove one of the two)",
-            )
-        )
-    if cfg.measurement.tracer_radius is not None:
-        out.append(
-            Problem(
-                "measurement.tracer_radius",
-                cfg.measurement.tracer_radius,
-                "no tracer droplet with fluid.chains: both label particles by "
-                "type (remove one of the two)",
-            )
-        )
+    out += _chain_exclusions(cfg)
     if out:
         return out
     n = lattice_count(cfg)

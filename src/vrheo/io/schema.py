@@ -291,6 +291,13 @@ class FlowConfig(BaseModel):
     buffer_kT: float | None = Field(
         None, ge=0, description="thermostat temperature of the buffer (None: free)"
     )
+    chain_imposition: Literal["centre_of_mass", "beads"] = Field(
+        "centre_of_mass",
+        description="how the shell resets chains: centre_of_mass (a chain whose "
+        "centre is in the shell gets the target velocity at its centre, its "
+        "beads' motion about the centre kept) or beads (every bead reset like "
+        "a single particle, which deforms the chains affinely)",
+    )
 
     @model_validator(mode="after")
     def _L_means_mixed(self) -> FlowConfig:

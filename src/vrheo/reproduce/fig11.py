@@ -1,0 +1,131 @@
+"""Paper Fig. 11: FENE melts (N = 2 and 4) in simple shear through the
+boundary condition, each point beside the same melt's Lees-Edwards value.
+
+Three runs per melt and rate: the boundary condition with the centre-of-mass
+chain reset (``flow.chain_imposition = "centre_of_mass"``, the default), the
+boundary condition with the bead-by-bead reset (``"beads"``, the bias the
+chain-aware reset removes), and Lees-Edwards in a 4 x 4 box (the reference).
+Quantities: the shear viscosity eta = sigma_xy/gamma_dot, the chains' part
+(the bond virial's sigma_xy/gamma_dot), N1, <theta> and <R^2> of the chains
+whose centre is in the core (the whole box for Lees-Edwards). Agreement is
+within 5 % or 2 combined standard errors.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
+
+BC, LE = "melt_shear_bc.toml", "melt_shear_lees_edwards.toml"
+CHAINS = (2, 4)
+RATES = (0.3, 1.0, 3.0, 10.0)
+#: run lengths [steps] where the default (24 000) leaves the stress unresolved
+STEPS = {0.3: 60000}
+#: the boundary-condition cell at rates where the default one reaches Ma 0.5
+#: at its shell (U = gamma_dot (l/2 + l_bc), c = 80): a smaller core
+SMALL_CELL = {10.0: {"geometry.l": 2.4}}
+METHODS = ("com", "beads", "le")
+LABEL = {
+    "com": "BC, centre-of-mass reset",
+    "beads": "BC, bead reset",
+    "le": "Lees-Edwards",
+}
+#: (results key, row label, paper's statement)
+QUANTITIES = (
+    ("eta_s", "eta", "eta/eta_0 flat, then shear thinning past Wi ~ 1"),
+    ("eta_bonded", "chains' part of eta", "grows with N"),
+    ("N1", "N1", "positive, growing as gamma_dot^2 then slower"),
+    ("chain_theta_deg", "<theta> [deg]", "falls from 45 deg as chains align"),
+    ("chain_R2", "<R^2>", "grows as chains stretch"),
+)
+
+
+def _point(n: int, rate: float, method: str, quick: bool) -> dict[str, Any]:
+    keys: dict[str, Any] = {"fluid.chains.N": n, "flow.gamma_dot": rate}
+    keys["run.steps"] = STEPS.get(rate, 24000)
+    if method == "beads":
+        keys["flow.chain_imposition"] = "beads"
+    if method != "le":
+        keys |= SMALL_CELL.get(rate, {})
+    if quick:
+        keys |= {"run.steps": 200, "measurement.equilibration": 50}
+        if method != "le":
+            keys["geometry.l"] = 3.2
+    return with_keys(base_config(LE if method == "le" else BC), keys)
+
+
+def _cases(quick: bool) -> tuple[tuple[int, ...], tuple[float, ...]]:
+    return ((4,), (1.0, 3.0)) if quick else (CHAINS, RATES)
+
+
+def _compare(a: tuple[float, float | None], b: tuple[float, float | None]) -> str:
+    """``a`` against the reference ``b``: ratio, z and the verdict."""
+    if not (math.isfinite(a[0]) and math.isfinite(b[0])):
+        return "not compared (a point failed)"
+    se = math.hypot(a[1] or 0.0, b[1] or 0.0)
+    z = (a[0] - b[0]) / se if se > 0 else math.inf
+    rel = (a[0] - b[0]) / abs(b[0]) if b[0] else math.inf
+    ok = abs(z) <= 2 or abs(rel) <= 0.05
+    return f"{100 * rel:+.1f} %, z = {z:+.1f}: {'agrees' if ok else 'differs'}"
+
+
+def run_fig11(quick: bool, out: Path, workers: int) -> ItemResult:
+    """Every melt, rate and method; the table and the flow-curve panels."""
+    chains, rates = _cases(quick)
+    points = {
+        f"N{n}_g{g:g}_{m}": _point(n, g, m, quick)
+        for n in chains
+        for g in rates
+        for m in METHODS
+    }
+    res = run_points(points, out, workers)
+    rows: list[Row] = []
+    table: dict[str, Any] = {}
+    for n in chains:
+        for g in rates:
+            r = {m: res[f"N{n}_g{g:g}_{m}"] for m in METHODS}
+            for key, label, paper in QUANTITIES:
+                v = {m: value(r[m], key) if key in r[m] else (math.nan, None)
+                     for m in METHODS}  # fmt: skip
+                table[f"N{n}_g{g:g}_{key}"] = v
+                le, beads = v["le"], v["beads"]
+                note = (
+                    f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {_compare(v['com'], le)}; "
+                    f"bead reset {beads[0]:.4g} +- {beads[1] or 0:.2g}: "
+                    f"{_compare(beads, le)}"
+                )
+                failed = [m for m in METHODS if "failed" in r[m]]
+                if failed:
+                    note += "; failed: " + ", ".join(
+                        f"{m} ({r[m]['failed'].split(';')[0]})" for m in failed
+                    )
+                rows.append(
+                    Row(f"N = {n}, gamma_dot = {g:g}: {label}", paper, *v["com"], note)
+                )
+    panels = [
+        {
+            "title": f"{label} (paper Fig. 11)",
+            "xlabel": "gamma_dot",
+            "ylabel": label,
+            "xlog": True,
+            "series": [
+                {
+                    "label": f"N = {n}, {LABEL[m]}",
+                    "x": list(rates),
+                    "y": [table[f"N{n}_g{g:g}_{key}"][m][0] for g in rates],
+                    "yerr": [table[f"N{n}_g{g:g}_{key}"][m][1] for g in rates],
+                    "style": {"com": "o-", "beads": "^:", "le": "s--"}[m],
+                }
+                for n in chains
+                for m in METHODS
+            ],
+        }
+        for key, label, _ in QUANTITIES
+    ]
+    return ItemResult(rows, panels, {"points": table})
+
+
+FIG11 = Item("fig11", "Fig. 11", "FENE melts in simple shear", BC, run_fig11)
