@@ -255,6 +255,37 @@ def test_melt_shear_rheology_and_chain_statistics():
     check_greater("eta(N=4, 3h): 1 > 10", _mwe(m4l["eta"]), _mwe(m4lf["eta"]))
 
 
+#: the N = 4 melt's viscosity at gamma_dot = 3 by Lees-Edwards (4 x 4 box,
+#: 20 000 steps; docs/validation.md, "Melts under simple shear")
+MELT4_ETA_LE_RATE3 = MeanWithError(6.08, 0.09)
+
+
+@pytest.mark.validation
+def test_melt_shear_through_the_boundary_condition_ci():
+    """The N = 4 melt sheared at gamma_dot = 3 through the boundary condition
+    with the centre-of-mass chain reset (the Fig. 11 item's cell, 3136
+    particles, whole core; ~2 min at 1 thread): eta within 3 combined
+    standard errors of the Lees-Edwards value. CI precision: the tolerance is
+    about 6 % of eta (at most 7.4 %), half of it the reference's error; the
+    documented target is 5 % or 2 sigma (docs/paper.md, Fig. 11). The bead
+    reset reads 10 % high (+0.64) here, so the check fails if the chains are
+    reset bead by bead."""
+    from vrheo.experiment import Experiment
+    from vrheo.io.config import validate_experiment
+    from vrheo.reproduce.core import base_config, with_keys
+
+    # the Fig. 11 item's point (24 000 steps, 4000 of them equilibration)
+    keys = {"flow.gamma_dot": 3.0, "run.seed": run_seed(1)}
+    exp = Experiment(
+        validate_experiment(with_keys(base_config("melt_shear_bc.toml"), keys))
+    )
+    exp.run_to()
+    q = exp.results()["eta_s"]
+    eta = MeanWithError(q["value"], q["error"])
+    check_close("melt BC eta (centre-of-mass reset) vs LE", eta,
+                MELT4_ETA_LE_RATE3, max_tol=0.45)  # fmt: skip
+
+
 @pytest.mark.validation
 @pytest.mark.slow
 def test_dimer_melt_with_lambda_max_3h_shear_thins():
