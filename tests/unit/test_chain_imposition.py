@@ -154,6 +154,8 @@ def test_the_experiment_key_and_its_refusal():
         validate_experiment(_melt_experiment(keep_peculiar=True))
     assert "flow.chain_imposition" in str(e.value)
     validate_experiment(_melt_experiment(keep_peculiar=True, chain_imposition="beads"))
+    # a Lees-Edwards melt has no shell: the reset keys do not matter there
+    validate_experiment(_melt_experiment(keep_peculiar=True, method="lees_edwards"))
     with pytest.raises(ConfigProblems) as e:
         validate_experiment(_melt_experiment(chain_imposition="rings"))
     assert "flow.chain_imposition" in str(e.value)

@@ -494,9 +494,8 @@ def _check_length(cfg: ExperimentConfig, found: list[Problem]) -> list[Problem]:
 
 def _chain_exclusions(cfg: ExperimentConfig) -> list[Problem]:
     """Keys that cannot go with ``[fluid.chains]``."""
-    g = cfg.geometry
     out: list[Problem] = []
-    if g.walls:
+    if cfg.geometry.walls:
         out.append(
             Problem(
                 "geometry.walls",
@@ -505,7 +504,9 @@ def _chain_exclusions(cfg: ExperimentConfig) -> list[Problem]:
                 "fluid and would pin chain beads (remove one of the two)",
             )
         )
-    if cfg.flow.keep_peculiar and cfg.flow.chain_imposition == "centre_of_mass":
+    fl = cfg.flow
+    com = fl.chain_imposition == "centre_of_mass"
+    if fl.method == "boundary" and fl.keep_peculiar and com:
         out.append(
             Problem(
                 "flow.chain_imposition",
@@ -532,8 +533,7 @@ def check_chains(cfg: ExperimentConfig) -> list[Problem]:
     if ch is None:
         return []
     g, D = cfg.geometry, cfg.geometry.dim
-    out: list[Problem] = []
-    pre = "fluid.chains"
+    out, pre = _chain_exclusions(cfg), "fluid.chains"
     if ch.lambda_max is not None and not ch.lambda_max > 1.01 * g.dx:
         out.append(
             Problem(
@@ -563,7 +563,6 @@ def check_chains(cfg: ExperimentConfig) -> list[Problem]:
         )
     elif not all(math.isfinite(x) for x in d) or (len(d) == 3 and D == 2 and d[2]):
         out.append(Problem(f"{pre}.direction", d, f"finite numbers, in {D}D"))
-    out += _chain_exclusions(cfg)
     if out:
         return out
     n = lattice_count(cfg)
