@@ -435,10 +435,9 @@ def test_melt_extensional_startup_rises_above_four_eta_0():
                         "l_0": 3.0,
                         "dx": 0.2,
                     },
-                    # the bead reset its recorded numbers were measured with;
-                    # with the centre-of-mass reset one of the 9 start-ups
-                    # (2026-12-21) left a particle at density 0.4987 < 0.5
-                    # 217 steps after the flow started (docs/validation.md)
+                    # the bead reset its recorded numbers were measured with
+                    # (docs/validation.md, "The slow tier": start-ups at this
+                    # rate reach the density bound with either reset)
                     "flow": {
                         "preset": "planar_extension",
                         "epsilon_dot": 2.0,
