@@ -38,25 +38,33 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-FLUID = {
-    "rho0": 1.0,
-    "c": 80.0,
-    "eta": 3.0,
-    "kT": 1.0,
-    "chains": {"N": 4, "phi_p": 1.0},
-}
-DT, G = 5e-4, 3.66
 FACES, REPLICAS, T_END_10 = 8, 4, 20.0
+
+
+def melt_example():
+    """``examples/hmm_melt_channel.py`` as a module: the melt, dt, g and the
+    HMM cell are the example's, not copies."""
+    import importlib.util
+
+    path = HERE.parent / "examples" / "hmm_melt_channel.py"
+    spec = importlib.util.spec_from_file_location("hmm_melt_channel", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+EX = melt_example()
 
 
 def direct_cost(H: float, t: float) -> dict:
     """CPU seconds per unit time of the direct box of half-width ``H``."""
     from vrheo.coupling.study import run_channel_direct
 
-    sections = {"fluid": FLUID, "geometry": {"dim": 2, "dx": 0.2},
-                "run": {"seed": 100, "threads": 1, "dt": DT}}  # fmt: skip
-    run_channel_direct(sections, H, G, 0.05, record_every=0.05)  # warm-up
-    d = run_channel_direct(sections, H, G, t, record_every=t / 4)
+    sections = {"fluid": EX.FLUID, "geometry": {"dim": 2, "dx": 0.2},
+                "run": {"seed": 100, "threads": 1, "dt": EX.DT}}  # fmt: skip
+    run_channel_direct(sections, H, EX.G, 0.05, record_every=0.05)  # warm-up
+    d = run_channel_direct(sections, H, EX.G, t, record_every=t / 4)
     sim_time = d["steps"] * d["dt"]
     return {
         "H": H,
@@ -68,15 +76,7 @@ def direct_cost(H: float, t: float) -> dict:
 
 def cell_cost(t: float) -> dict:
     """CPU seconds per unit time of one melt cell in calls of 0.1."""
-    from vrheo.coupling import MicroCell
-
-    cell = MicroCell.from_parts(
-        fluid=FLUID,
-        geometry={"dim": 2, "l": [4.8], "l_bc": 1.6, "l_0": 1.6, "dx": 0.2},
-        flow={"preset": "simple_shear", "gamma_dot": 4.0, "N_u": 10},
-        run={"seed": 1, "threads": 1, "dt": DT},
-        measurement={"sample_every": 5, "bins": 1},
-    )
+    cell = EX.make_cell(seed=1)  # the example's HMM cell (3136 particles)
     L = np.array([[0.0, 3.0], [0.0, 0.0]])
     n_calls = max(1, round(t / 0.1))
     with warnings.catch_warnings():
@@ -125,7 +125,8 @@ def main() -> None:
         float(np.polyfit(np.log(Hs), np.log(ratio), 1)[0]) if len(rows) > 1 else None
     )
     coef = float(np.mean(ratio / Hs))
-    print(f"ratio ~ H^{slope:.2f}; HMM cheaper above H ~ {1.0 / coef:.0f}")
+    power = "" if slope is None else f"ratio ~ H^{slope:.2f}; "
+    print(f"{power}HMM cheaper above H ~ {1.0 / coef:.0f}")
     out = {
         "machine": platform.platform(),
         "cpus": os.cpu_count(),

@@ -95,11 +95,6 @@ def chain_centres(pos, vel, mass, index_of_tag, chain_tags, L, dim, com, vcom, m
         mtot[c] = m
 
 
-def chain_rows(index_of_tag: np.ndarray, chain_tags: np.ndarray) -> np.ndarray:
-    """(n_chains, N_chain) rows of the chains' beads."""
-    return index_of_tag[chain_tags]
-
-
 def reset_chain_velocities(
     vel: np.ndarray,
     rows: np.ndarray,

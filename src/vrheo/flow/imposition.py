@@ -59,7 +59,7 @@ from numba import njit
 
 from ..errors import ConfigError
 from ..rng import STREAM_THERMOSTAT, STREAM_VELOCITY_RESET, particle_gaussians
-from .chain_reset import chain_centres, chain_rows, reset_chain_velocities
+from .chain_reset import chain_centres, reset_chain_velocities
 from .domain import REGION_BC, REGION_BUFFER, FlowDomain, classify_regions
 from .fields import VelocityField, as_field, check_divergence
 
@@ -259,10 +259,11 @@ class VelocityImposition:
         mobile = st.frozen == 0
         if st.step % self.imposition_period == 0:
             reset = (region == REGION_BC) & mobile
-            if self.chain_tags is not None and self._chains_whole():
-                beads = chain_rows(st.index_of_tag, self.chain_tags)
+            chains = self._whole_chains()
+            if chains is not None:
+                beads = st.index_of_tag[chains]  # (n_chains, N_chain) rows
                 reset[beads.ravel()] = False
-                self.impose_chains(sim, beads)
+                self.impose_chains(sim, chains, beads)
             self.impose(st, np.flatnonzero(reset))
             self.n_impositions += 1
         if self.buffer_kT is not None and st.step % self.buffer_period == 0:
@@ -295,21 +296,21 @@ class VelocityImposition:
         sigma = np.sqrt(self.kT / mass[rows])
         vel[rows, :dim] = vbar[:, :dim] + sigma[:, None] * xi
 
-    def _chains_whole(self) -> bool:
-        return (
-            self.chain_mode == "centre_of_mass"
-            and self.chain_tags is not None
-            and self.chain_tags.size > 0
-        )
+    def _whole_chains(self) -> np.ndarray | None:
+        """The chain tags when chains are reset whole, else None."""
+        ct = self.chain_tags
+        if self.chain_mode == "centre_of_mass" and ct is not None and ct.size:
+            return ct
+        return None
 
-    def impose_chains(self, sim: SimulationView, beads: np.ndarray) -> None:
+    def impose_chains(
+        self, sim: SimulationView, ct: np.ndarray, beads: np.ndarray
+    ) -> None:
         """Reset the chains whose centre of mass is in Omega_bc as a whole:
         ``v_i += v_bar(R_c) + delta V_c - V_c`` (``flow.chain_reset``).
-        ``beads``: (n_chains, N_chain) rows of every chain's beads."""
+        ``ct``: (n_chains, N_chain) tags of the chains, ``beads`` their rows."""
         st = sim.state
         d = self.domain
-        ct = self.chain_tags
-        assert ct is not None
         n = ct.shape[0]
         com = np.empty((n, 3))
         vcom = np.empty((n, 3))
