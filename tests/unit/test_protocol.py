@@ -372,3 +372,54 @@ def test_protocol_runs_are_bitwise_identical_on_one_and_two_threads():
     assert states[0].keys() == states[1].keys()
     for k in states[0]:
         np.testing.assert_array_equal(states[0][k], states[1][k], err_msg=k)
+
+
+def test_green_kubo_stress_of_a_melt_equals_the_stress_pass():
+    """The Green-Kubo sampler's fused whole-box stress (the engine's virial
+    plus the bonds' own kernel) is the stress of a separate IK pass over the
+    box as one bin, bonds included, to round-off."""
+    from vrheo.measure.green_kubo import GreenKuboSampler
+    from vrheo.measure.stress import BinGrid, ik_stress_sums
+
+    chains = {"N": 4, "phi_p": 1.0, "lambda_max": 2.4}
+    d = {
+        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+        "fluid": {**FLUID, "chains": chains},
+        "run": {"steps": 30, "dt": 5e-4},
+        "measurement": {"equilibration": 10, "sample_every": 5, "green_kubo": True},
+    }
+    exp = Experiment(validate_experiment(d))
+    exp.run_to(25)
+    gk = exp.green_kubo
+    assert isinstance(gk, GreenKuboSampler)
+    sim = exp.sim
+    assert sim.pair_virial_step == sim.state.step  # the fused path was taken
+    grid = BinGrid(sim.L, sim.state.dim, None, 1)
+    ref = -ik_stress_sums(sim, grid, None, exp.bonds.pair_forces, fused=False)[0]
+    ref = ref.sum(axis=0) / grid.volume
+    np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    assert np.abs(ref).max() > 1.0
+
+
+def test_a_melt_under_a_time_dependent_protocol_has_results():
+    """Chains with a protocol that has no steady rate: the moduli and the
+    chain statistics, and no steady bond-part viscosity (there is no rate to
+    divide by)."""
+    d = {
+        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+        "fluid": {**FLUID, "chains": {"N": 4, "phi_p": 1.0}},
+        "flow": {"preset": "simple_shear", "method": "lees_edwards", "gamma_dot": 2.0},
+        "protocol": {
+            "kind": "oscillatory",
+            "omega": 200.0,
+            "cycles": 3.0,
+            "drive": "homogeneous",
+        },
+        "run": {"dt": 5e-4},
+        "measurement": {"equilibration": 10, "sample_every": 2},
+    }
+    exp = Experiment(validate_experiment(d))
+    exp.run_to()
+    res = exp.results(include_performance=False)
+    assert math.isfinite(res["G_double_prime"]["value"])
+    assert "eta_bonded" not in res and math.isfinite(res["chain_R2"]["value"])

@@ -308,7 +308,8 @@ def experiment_results(
         }
     if exp.chains is not None:
         chain_results(t, exp, prod)
-        polymer_stress_results(t, exp, preset, total, ctx)
+        if total is not None:  # (a time-dependent protocol has no steady rate)
+            polymer_stress_results(t, exp, preset, total, ctx)
     if (exp.domain is not None or exp.streaming is not None) and (
         cfg.protocol.kind not in NOT_STEADY
     ):

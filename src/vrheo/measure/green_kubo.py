@@ -37,6 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..neighbors.verlet import minimum_image
 from .ik_kernels import N_PARTS
 from .stress import BinGrid, ik_stress_sums
 
@@ -105,6 +106,25 @@ def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
     for a in range(3):
         for b in range(3):
             out[a, b] = -out[a, b] / volume
+
+
+@njit(cache=True)
+def add_bond_virial(pos, i_rows, j_rows, f_ij, L, dim, le_offset, volume, out):
+    """Add the bonds' ``-(1/V) sum_k f_k (x) r_ij`` to the box stress ``out``
+    (3, 3): ``f_ij`` (M, 3) the force on row ``i_rows`` due to ``j_rows``,
+    ``r_ij = x_i - x_j`` by the minimum image (the bonded part of
+    ``ik_stress_sums`` over the box as one bin, without its Python overhead)."""
+    for k in range(i_rows.shape[0]):
+        i = i_rows[k]
+        j = j_rows[k]
+        rx, ry, rz, _ = minimum_image(
+            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2],
+            L, dim, le_offset,
+        )  # fmt: skip
+        r = (rx, ry, rz)
+        for a in range(dim):
+            for b in range(dim):
+                out[a, b] -= f_ij[k, a] * r[b] / volume
 
 
 class MultipleTauCorrelator:
@@ -246,13 +266,19 @@ class GreenKuboSampler:
         if self.grid is None:
             self.attach(sim)
         assert self.grid is not None
-        if self.bonded is None and sim.pair_virial_step == st.step:
+        if sim.pair_virial_step == st.step:
             # the engine summed this step's virial in its force pass
             sigma = self._sigma
             box_stress_from_virial(
                 sim.pair_virial, st.vel, st.mass, st.frozen, st.dim, self.volume,
                 sigma,
             )  # fmt: skip
+            if self.bonded is not None:
+                bi, bj, bf = self.bonded(sim)
+                add_bond_virial(
+                    st.pos, bi, bj, bf, sim.L, st.dim, sim.le_offset, self.volume,
+                    sigma,
+                )  # fmt: skip
         else:
             sums = ik_stress_sums(sim, self.grid, None, self.bonded)
             sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random too
