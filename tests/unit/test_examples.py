@@ -87,3 +87,20 @@ def test_python_api_examples_run_a_few_hundred_steps(name, capsys):
     out = capsys.readouterr().out
     assert "value" in out and "error" in out
     assert ("eta_s" in out) if name == "python_api_shear" else ("sigma_xy" in out)
+
+
+def test_melt_linear_viscoelasticity_example_quick(tmp_path):
+    """The melt's Green-Kubo / SAOS / creep example, its one-minute version:
+    every part runs and the comparison record holds every block."""
+    import importlib.util
+
+    path = EXAMPLES / "melt_linear_viscoelasticity.py"
+    spec = importlib.util.spec_from_file_location("melt_lve", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
+    rec = json.loads((tmp_path / "record.json").read_text())
+    assert rec["green_kubo"]["blocks"] == 4
+    assert rec["saos_vs_green_kubo"][0]["omega"] == 10.0
+    assert "G_prime_ratio" in rec["window"][0]
+    assert rec["creep"][0]["creep_rate"][0] > 0

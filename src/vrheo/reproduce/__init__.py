@@ -17,12 +17,25 @@ from .fig4 import ITEM as FIG4
 from .fig9 import ITEM as FIG9
 from .fig10 import ITEM as FIG10
 from .fig11 import FIG11
+from .fig12 import FIG12
 from .shear import FIG5, FIG6
 
 #: every item, by name
 ITEMS: dict[str, Item] = {
     i.name: i
-    for i in (FIG3A, FIG3BC, FIG4, FIG5, FIG6, FIG7, FIG9, FIG10, FIG11, STAGNATION)
+    for i in (
+        FIG3A,
+        FIG3BC,
+        FIG4,
+        FIG5,
+        FIG6,
+        FIG7,
+        FIG9,
+        FIG10,
+        FIG11,
+        FIG12,
+        STAGNATION,
+    )
 }
 
 

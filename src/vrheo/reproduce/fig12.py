@@ -1,0 +1,123 @@
+"""Paper Fig. 12: dilute FENE solutions (phi_p = 0.1, lambda_max = 1.5 h) in
+simple shear at gamma_dot = 1, N = 2 to 16 beads per chain, through the
+boundary condition, each point beside the same solution's Lees-Edwards value.
+
+Three runs per chain length: the boundary condition (the centre-of-mass
+chain reset of the shell, chains counted when their centre is in the
+measured region, 1 h inside the core's edges), Lees-Edwards in a 6.4 x 6.4
+box (the reference), and the same box at rest (``<R^2>_0``). Quantities:
+<theta> (the chains' mean orientation to x), <R^2> and <R^2>/<R^2>_0 (the
+stretch over the rest value), and eta. Agreement is within 5 % or 2
+combined standard errors; the regime change is where <R^2>/<R^2>_0 leaves 1
+and <theta> leaves 45 deg by more than 3 errors.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
+from .fig11 import _compare
+
+BC, LE = "solution_shear_bc.toml", "solution_shear_lees_edwards.toml"
+CHAINS = (2, 4, 8, 16)
+#: run lengths and equilibration [steps]: longer chains relax more slowly
+#: (Rouse time ~ N^2; 8 time units left N = 16 short of its rest size)
+STEPS = {2: (24000, 8000), 4: (24000, 8000), 8: (48000, 12000), 16: (96000, 24000)}
+METHODS = ("bc", "le", "rest")
+LABEL = {"bc": "BC", "le": "Lees-Edwards", "rest": "at rest"}
+#: (results key, row label, paper's statement)
+QUANTITIES = (
+    ("chain_theta_deg", "<theta> [deg]", "45 deg for short chains, falling for N >~ 8"),
+    ("chain_R2", "<R^2>", "grows with N, faster than at rest for N >~ 8"),
+    ("eta_s", "eta", "rises above the solvent's with N"),
+)
+
+
+def _point(n: int, method: str, quick: bool) -> dict[str, Any]:
+    steps, eq = STEPS[n]
+    keys: dict[str, Any] = {"fluid.chains.N": n, "run.steps": steps}
+    keys["measurement.equilibration"] = eq
+    if method == "rest":
+        keys["flow"] = {"preset": "none"}
+    if quick:
+        keys |= {"run.steps": 200, "measurement.equilibration": 50}
+        if method == "bc":
+            keys |= {"geometry.l": 4.0, "measurement.core_margin": 0.0}
+        else:
+            keys["geometry.l"] = 4.0
+    return with_keys(base_config(BC if method == "bc" else LE), keys)
+
+
+def _ratio(a: tuple[float, float | None], b: tuple[float, float | None]):
+    """``a/b`` with its error (independent runs)."""
+    if not (math.isfinite(a[0]) and math.isfinite(b[0])) or b[0] == 0:
+        return math.nan, math.nan
+    r = a[0] / b[0]
+    return r, abs(r) * math.hypot((a[1] or 0.0) / a[0], (b[1] or 0.0) / b[0])
+
+
+def _departs(x: tuple[float, float | None], ref: float) -> bool:
+    return math.isfinite(x[0]) and abs(x[0] - ref) > 3.0 * (x[1] or 0.0)
+
+
+def run_fig12(quick: bool, out: Path, workers: int) -> ItemResult:
+    """Every chain length and method; the table and the Fig. 12 panels."""
+    chains = (4, 8) if quick else CHAINS
+    points = {f"N{n}_{m}": _point(n, m, quick) for n in chains for m in METHODS}
+    res = run_points(points, out, workers)
+    rows: list[Row] = []
+    table: dict[str, Any] = {}
+    for n in chains:
+        r = {m: res[f"N{n}_{m}"] for m in METHODS}
+        v = {m: {k: value(r[m], k) if k in r[m] else (math.nan, None)
+                 for k, _, _ in QUANTITIES} for m in METHODS}  # fmt: skip
+        for m in ("bc", "le"):
+            v[m]["R2_over_R2_0"] = _ratio(v[m]["chain_R2"], v["rest"]["chain_R2"])
+        table[f"N{n}"] = v
+        failed = [m for m in METHODS if "failed" in r[m]]
+        for key, label, paper in (
+            *QUANTITIES,
+            ("R2_over_R2_0", "<R^2>/<R^2>_0", "1 for short chains, > 1 for N >~ 8"),
+        ):
+            le = v["le"][key]
+            note = f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {_compare(v['bc'][key], le)}"
+            if key == "chain_theta_deg":
+                rest = v["rest"][key]
+                note += f"; at rest {rest[0]:.4g} +- {rest[1] or 0:.2g}"
+                note += (
+                    "; BC departs from 45 deg" if _departs(v["bc"][key], 45.0) else ""
+                )
+            if key == "R2_over_R2_0" and _departs(v["bc"][key], 1.0):
+                note += "; BC departs from 1 (stretched)"
+            if failed:
+                note += "; failed: " + ", ".join(failed)
+            rows.append(Row(f"N = {n}: {label}", paper, *v["bc"][key], note))
+    panels = [
+        {
+            "title": f"{label} at gamma_dot = 1 (paper Fig. 12)",
+            "xlabel": "N",
+            "ylabel": label,
+            "xlog": True,
+            "series": [
+                {
+                    "label": LABEL[m],
+                    "x": list(chains),
+                    "y": [table[f"N{n}"][m][key][0] for n in chains],
+                    "yerr": [table[f"N{n}"][m][key][1] for n in chains],
+                    "style": {"bc": "o-", "le": "s--", "rest": "^:"}[m],
+                }
+                for m in methods
+            ],
+        }
+        for key, label, methods in (
+            ("chain_theta_deg", "<theta> [deg]", METHODS),
+            ("R2_over_R2_0", "<R^2>/<R^2>_0", ("bc", "le")),
+        )
+    ]
+    return ItemResult(rows, panels, {"points": table})
+
+
+FIG12 = Item("fig12", "Fig. 12", "FENE solutions phi_p = 0.1 in shear", BC, run_fig12)
