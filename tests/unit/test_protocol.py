@@ -19,6 +19,7 @@ from vrheo.io.problems import ConfigProblems
 from vrheo.measure import viscoelastic as ve
 from vrheo.measure.green_kubo import (
     MultipleTauCorrelator,
+    complex_modulus,
     levels_for,
     shear_channels,
     viscosity_integral,
@@ -423,3 +424,24 @@ def test_a_melt_under_a_time_dependent_protocol_has_results():
     res = exp.results(include_performance=False)
     assert math.isfinite(res["G_double_prime"]["value"])
     assert "eta_bonded" not in res and math.isfinite(res["chain_R2"]["value"])
+
+
+def test_complex_modulus_of_a_maxwell_mode_on_the_multiple_tau_grid():
+    """G(t) = g exp(-t/tau) sampled on the correlator's lag grid (spacing up
+    to 0.5 at t ~ 8, longer than the period at omega = 30): G', G'' are the
+    Maxwell mode's g (w tau)^2/(1 + (w tau)^2), g w tau/(1 + (w tau)^2)
+    within 2 % or 0.3 % of g up to omega = 30 (a trapezoidal rule on G sin(omega t) is off
+    by 14-1000 % there); as omega -> 0, G''/omega is int G dt."""
+    lags = sorted({*range(16), *(j * 2**k for k in range(1, 20) for j in range(8, 16))})
+    t = np.array(lags) * 5e-4
+    t = t[t <= 8.0]
+    g, tau = 6.25, 1.17
+    G = g * np.exp(-t / tau)
+    w = np.array([0.3, 1.0, 3.0, 10.0, 30.0])
+    Gp, Gpp = complex_modulus(t, G[None, :], w, 8.0)
+    x = w * tau
+    atol = 0.003 * g  # (G'' at omega = 30 is 3 % of G')
+    np.testing.assert_allclose(Gp[0], g * x**2 / (1 + x**2), rtol=0.02, atol=atol)
+    np.testing.assert_allclose(Gpp[0], g * x / (1 + x**2), rtol=0.02, atol=atol)
+    _, G0 = complex_modulus(t, G[None, :], np.array([1e-6]), 8.0)
+    assert G0[0, 0] / 1e-6 == pytest.approx(viscosity_integral(t, G)[-1], rel=1e-9)

@@ -324,18 +324,36 @@ def complex_modulus(
     t: np.ndarray, G: np.ndarray, omega: np.ndarray, t_cut: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """``G'(omega) = omega int_0^t_cut G sin(omega t)``, ``G''(omega) = omega
-    int_0^t_cut G cos(omega t)`` (trapezoidal on the lag grid), (..., W) each."""
+    int_0^t_cut G cos(omega t)``, (..., W) each.
+
+    The integrals are exact for ``G`` linear between the lags (Filon's
+    idea): on the multiple-tau grid the spacing at long lags exceeds the
+    period of high frequencies, where a trapezoidal rule on
+    ``G(t) sin(omega t)`` would alias. On ``[t0, t1]`` with slope ``s``,
+
+    ``int G cos(w t) = [G sin(w t)/w + s cos(w t)/w^2]_t0^t1`` and
+    ``int G sin(w t) = [-G cos(w t)/w + s sin(w t)/w^2]_t0^t1``.
+
+    Where ``omega (t1 - t0) < 1e-3`` the interval uses the trapezoidal rule
+    instead (its error there is below 1e-7 relative, and the closed form
+    would lose digits to cancellation). As ``omega -> 0``, ``G''/omega`` is
+    the trapezoidal ``int G dt`` of ``viscosity_integral``.
+    """
     keep = t <= t_cut
     tt, GG = t[keep], G[..., keep]
-    w = np.asarray(omega, dtype=np.float64)[:, None]
-    s = GG[..., None, :] * np.sin(w * tt)
-    c = GG[..., None, :] * np.cos(w * tt)
-    dtl = np.diff(tt)
-
-    def trap(y: np.ndarray) -> np.ndarray:
-        return (0.5 * (y[..., 1:] + y[..., :-1]) * dtl).sum(axis=-1)
-
-    return w[:, 0] * trap(s), w[:, 0] * trap(c)
+    w = np.asarray(omega, dtype=np.float64)[:, None]  # (W, 1)
+    t0, t1 = tt[:-1], tt[1:]
+    dtl = t1 - t0
+    G0, G1 = GG[..., None, :-1], GG[..., None, 1:]  # (..., 1, K-1)
+    s = (G1 - G0) / dtl
+    c0, c1 = np.cos(w * t0), np.cos(w * t1)
+    s0, s1 = np.sin(w * t0), np.sin(w * t1)
+    cos_int = (G1 * s1 - G0 * s0) / w + s * (c1 - c0) / w**2
+    sin_int = (G0 * c0 - G1 * c1) / w + s * (s1 - s0) / w**2
+    small = w * dtl < 1e-3
+    cos_int = np.where(small, 0.5 * (G0 * c0 + G1 * c1) * dtl, cos_int)
+    sin_int = np.where(small, 0.5 * (G0 * s0 + G1 * s1) * dtl, sin_int)
+    return w[:, 0] * sin_int.sum(axis=-1), w[:, 0] * cos_int.sum(axis=-1)
 
 
 __all__ = [
