@@ -29,7 +29,7 @@ gamma_dot = 0.3, 13.03 +- 0.20 at 1).
 * ``compare``: every record of ``--out`` into one table, JSON and figure.
 
     python examples/melt_linear_viscoelasticity.py --part green-kubo --seed 1 \
-        --steps 2880000
+        --steps 2340000 --blocks 13
     python examples/melt_linear_viscoelasticity.py --part saos --omega 1
     python examples/melt_linear_viscoelasticity.py --part saos-bc --omega 2
     python examples/melt_linear_viscoelasticity.py --part steady --gamma-dot 1
