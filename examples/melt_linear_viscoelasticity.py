@@ -1,7 +1,6 @@
-"""Linear viscoelasticity of a FENE tetramer melt three ways: Green-Kubo at
+r"""Linear viscoelasticity of a FENE tetramer melt three ways: Green-Kubo at
 equilibrium, oscillatory shear (SAOS) and creep, against Lees-Edwards steady
-shear (docs/protocols.md, "A FENE melt"; docs/validation.md, "Melts:
-Green-Kubo, SAOS and creep").
+shear (docs/validation.md, "Melts: Green-Kubo, SAOS and creep").
 
 The melt: every particle of the paper's SDPD fluid (rho0 = 1, c = 80,
 eta = 3, kT = 1, dx = 0.2, h = 0.8) is a bead of a FENE tetramer (N = 4,

@@ -430,8 +430,9 @@ def test_complex_modulus_of_a_maxwell_mode_on_the_multiple_tau_grid():
     """G(t) = g exp(-t/tau) sampled on the correlator's lag grid (spacing up
     to 0.5 at t ~ 8, longer than the period at omega = 30): G', G'' are the
     Maxwell mode's g (w tau)^2/(1 + (w tau)^2), g w tau/(1 + (w tau)^2)
-    within 2 % or 0.3 % of g up to omega = 30 (a trapezoidal rule on G sin(omega t) is off
-    by 14-1000 % there); as omega -> 0, G''/omega is int G dt."""
+    within 2 % or 0.3 % of g up to omega = 30 (a trapezoidal rule on
+    G sin(omega t) is off by 14-1000 % there); as omega -> 0, G''/omega is
+    int G dt."""
     lags = sorted({*range(16), *(j * 2**k for k in range(1, 20) for j in range(8, 16))})
     t = np.array(lags) * 5e-4
     t = t[t <= 8.0]
