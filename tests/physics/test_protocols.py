@@ -416,9 +416,12 @@ def test_melt_extensional_startup_rises_above_four_eta_0():
     """Boundary-condition planar-extension start-up of the N = 4 melt
     (lambda_max = 1.5 h, the extensional flow-curve melt), eps_dot = 2, 8 h
     core measured in its central 4 h, a rest of 2 time units, replicas to
-    Hencky strain 4: eta_E+ at Hencky strain 2-4 exceeds 4 eta_0 = 24.0 +- 0.8
-    (eta_0 = 6.01 +- 0.20, the Lees-Edwards plateau at gamma_dot = 0.1) by
-    more than 3 standard errors (Student-t): strain hardening. 9 replicas
+    Hencky strain 4: eta_E+ at Hencky strain 2-4 exceeds 4 eta_0 = 25.20 +-
+    0.18 (eta_0 = 6.300 +- 0.046, Lees-Edwards at gamma_dot = 0.5, Wi = 0.33,
+    4 x 4 box, 1.6e6 steps; the former reference, 6.01 +- 0.20 at
+    gamma_dot = 0.1, agrees within 1.4 sigma and was too imprecise to resolve
+    the hardening at 3 sigma) by more than 3 standard errors (Student-t):
+    strain hardening. 9 replicas
     (~15 min on one core; 4 resolved 2.3 sigma only, docs/validation.md):
     replica errors, since a replica's own error bar is ~3x too small over 1.5
     relaxation times of chain stress."""
@@ -466,6 +469,6 @@ def test_melt_extensional_startup_rises_above_four_eta_0():
     print(f"\nmelt eta_E+: Hencky 0.05-0.5 {early}; Hencky 2-4 {late}")
     from .checks import check_greater
 
-    four_eta_0 = MeanWithError(24.04, 0.80)
+    four_eta_0 = MeanWithError(4 * 6.300, 4 * 0.046)
     check_greater("melt eta_E+(Hencky 2-4) - 4 eta_0", late, four_eta_0,
                   n_sigma=t_sigma(8))  # fmt: skip
