@@ -487,6 +487,7 @@ def draw(rec: dict, path: Path) -> None:
     b.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -266,6 +266,20 @@ def l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
     return rows
 
 
+def against_reference(
+    a: tuple[float, float | None], b: tuple[float, float | None]
+) -> str:
+    """``a`` against the reference ``b``: the relative difference, z and the
+    verdict, agreement being within 5 % or 2 combined standard errors."""
+    if not (math.isfinite(a[0]) and math.isfinite(b[0])):
+        return "not compared (a point failed)"
+    se = math.hypot(a[1] or 0.0, b[1] or 0.0)
+    z = (a[0] - b[0]) / se if se > 0 else math.inf
+    rel = (a[0] - b[0]) / abs(b[0]) if b[0] else math.inf
+    ok = abs(z) <= 2 or abs(rel) <= 0.05
+    return f"{100 * rel:+.1f} %, z = {z:+.1f}: {'agrees' if ok else 'differs'}"
+
+
 def series_of(label: str, x: list, vals: list, style: str) -> dict[str, Any]:
     """A panel series from ``(value, error)`` pairs."""
     return {

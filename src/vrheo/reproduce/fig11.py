@@ -17,7 +17,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
+from .core import (
+    Item,
+    ItemResult,
+    Row,
+    against_reference,
+    base_config,
+    run_points,
+    value,
+    with_keys,
+)
 
 BC, LE = "melt_shear_bc.toml", "melt_shear_lees_edwards.toml"
 CHAINS = (2, 4)
@@ -61,17 +70,6 @@ def _cases(quick: bool) -> tuple[tuple[int, ...], tuple[float, ...]]:
     return ((4,), (1.0, 3.0)) if quick else (CHAINS, RATES)
 
 
-def _compare(a: tuple[float, float | None], b: tuple[float, float | None]) -> str:
-    """``a`` against the reference ``b``: ratio, z and the verdict."""
-    if not (math.isfinite(a[0]) and math.isfinite(b[0])):
-        return "not compared (a point failed)"
-    se = math.hypot(a[1] or 0.0, b[1] or 0.0)
-    z = (a[0] - b[0]) / se if se > 0 else math.inf
-    rel = (a[0] - b[0]) / abs(b[0]) if b[0] else math.inf
-    ok = abs(z) <= 2 or abs(rel) <= 0.05
-    return f"{100 * rel:+.1f} %, z = {z:+.1f}: {'agrees' if ok else 'differs'}"
-
-
 def run_fig11(quick: bool, out: Path, workers: int) -> ItemResult:
     """Every melt, rate and method; the table and the flow-curve panels."""
     chains, rates = _cases(quick)
@@ -92,10 +90,11 @@ def run_fig11(quick: bool, out: Path, workers: int) -> ItemResult:
                      for m in METHODS}  # fmt: skip
                 table[f"N{n}_g{g:g}_{key}"] = v
                 le, beads = v["le"], v["beads"]
+                com = against_reference(v["com"], le)
                 note = (
-                    f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {_compare(v['com'], le)}; "
+                    f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {com}; "
                     f"bead reset {beads[0]:.4g} +- {beads[1] or 0:.2g}: "
-                    f"{_compare(beads, le)}"
+                    f"{against_reference(beads, le)}"
                 )
                 failed = [m for m in METHODS if "failed" in r[m]]
                 if failed:

@@ -18,8 +18,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
-from .fig11 import _compare
+from .core import (
+    Item,
+    ItemResult,
+    Row,
+    against_reference,
+    base_config,
+    run_points,
+    value,
+    with_keys,
+)
 
 BC, LE = "solution_shear_bc.toml", "solution_shear_lees_edwards.toml"
 CHAINS = (2, 4, 8, 16)
@@ -83,7 +91,8 @@ def run_fig12(quick: bool, out: Path, workers: int) -> ItemResult:
             ("R2_over_R2_0", "<R^2>/<R^2>_0", "1 for short chains, > 1 for N >~ 8"),
         ):
             le = v["le"][key]
-            note = f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {_compare(v['bc'][key], le)}"
+            bc = against_reference(v["bc"][key], le)
+            note = f"LE {le[0]:.4g} +- {le[1] or 0:.2g}: {bc}"
             if key == "chain_theta_deg":
                 rest = v["rest"][key]
                 note += f"; at rest {rest[0]:.4g} +- {rest[1] or 0:.2g}"
