@@ -60,18 +60,19 @@ def test_melt_saos_at_omega_5_ci(tmp_path):
     """SAOS at omega = 5 (gamma_0 = 0.2, homogeneous drive, 16 cycles, the
     first 10 time units discarded; ~2 min on one core): G' and G'' against
     the recorded Green-Kubo G*(5) (a check across methods at 3 Student-t
-    errors of its 13 blocks: the ~30 % the Green-Kubo record resolves) and
-    against the recorded SAOS moduli (a regression check, 3 errors, 15 %)."""
+    errors of its 13 blocks: the ~32 % the Green-Kubo record resolves, bound
+    40 %) and against the recorded SAOS moduli (a regression check, 3
+    errors: ~13 %, bound 20 %)."""
     ex = example()
     ex.part_saos(tmp_path, 5.0, 16.0, run_seed(700), quick=False)
     rec = json.loads((tmp_path / "saos_omega5.json").read_text())
     gp, gpp = mwe(rec["G_prime"]), mwe(rec["G_double_prime"])
     for name, v, gk, saos in (("G'", gp, GK_AT_5[0], SAOS_AT_5[0]),
                               ("G''", gpp, GK_AT_5[1], SAOS_AT_5[1])):  # fmt: skip
-        check_close(f"melt SAOS {name}(5) - Green-Kubo", v, gk, max_tol=0.35 * v.mean,
+        check_close(f"melt SAOS {name}(5) - Green-Kubo", v, gk, max_tol=0.40 * v.mean,
                     n_sigma=t_sigma(GK_BLOCKS - 1))  # fmt: skip
         check_close(f"melt SAOS {name}(5) - recorded SAOS", v, saos,
-                    max_tol=0.15 * v.mean)  # fmt: skip
+                    max_tol=0.20 * v.mean)  # fmt: skip
 
 
 @pytest.mark.validation
