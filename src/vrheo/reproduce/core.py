@@ -266,6 +266,17 @@ def l2_rows(label: str, r: dict, curve: dict | None) -> list[Row]:
     return rows
 
 
+def ratio_with_error(
+    a: tuple[float, float | None], b: tuple[float, float | None]
+) -> tuple[float, float]:
+    """``a/b`` of two independent ``(value, error)`` estimates with its
+    first-order error (NaN when either is not finite or ``b`` is 0)."""
+    if not (math.isfinite(a[0]) and math.isfinite(b[0])) or b[0] == 0:
+        return math.nan, math.nan
+    r = a[0] / b[0]
+    return r, abs(r) * math.hypot((a[1] or 0.0) / a[0], (b[1] or 0.0) / b[0])
+
+
 def against_reference(
     a: tuple[float, float | None], b: tuple[float, float | None]
 ) -> str:

@@ -24,6 +24,7 @@ from .core import (
     Row,
     against_reference,
     base_config,
+    ratio_with_error,
     run_points,
     value,
     with_keys,
@@ -51,20 +52,10 @@ def _point(n: int, method: str, quick: bool) -> dict[str, Any]:
     if method == "rest":
         keys["flow"] = {"preset": "none"}
     if quick:
-        keys |= {"run.steps": 200, "measurement.equilibration": 50}
+        keys |= {"run.steps": 200, "measurement.equilibration": 50, "geometry.l": 4.0}
         if method == "bc":
-            keys |= {"geometry.l": 4.0, "measurement.core_margin": 0.0}
-        else:
-            keys["geometry.l"] = 4.0
+            keys["measurement.core_margin"] = 0.0
     return with_keys(base_config(BC if method == "bc" else LE), keys)
-
-
-def _ratio(a: tuple[float, float | None], b: tuple[float, float | None]):
-    """``a/b`` with its error (independent runs)."""
-    if not (math.isfinite(a[0]) and math.isfinite(b[0])) or b[0] == 0:
-        return math.nan, math.nan
-    r = a[0] / b[0]
-    return r, abs(r) * math.hypot((a[1] or 0.0) / a[0], (b[1] or 0.0) / b[0])
 
 
 def _departs(x: tuple[float, float | None], ref: float) -> bool:
@@ -83,7 +74,9 @@ def run_fig12(quick: bool, out: Path, workers: int) -> ItemResult:
         v = {m: {k: value(r[m], k) if k in r[m] else (math.nan, None)
                  for k, _, _ in QUANTITIES} for m in METHODS}  # fmt: skip
         for m in ("bc", "le"):
-            v[m]["R2_over_R2_0"] = _ratio(v[m]["chain_R2"], v["rest"]["chain_R2"])
+            v[m]["R2_over_R2_0"] = ratio_with_error(
+                v[m]["chain_R2"], v["rest"]["chain_R2"]
+            )
         table[f"N{n}"] = v
         failed = [m for m in METHODS if "failed" in r[m]]
         for key, label, paper in (

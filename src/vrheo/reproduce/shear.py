@@ -13,7 +13,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .core import Item, ItemResult, Row, base_config, run_points, value, with_keys
+from .core import (
+    Item,
+    ItemResult,
+    Row,
+    base_config,
+    ratio_with_error,
+    run_points,
+    value,
+    with_keys,
+)
 
 BC, LE = "shear_bc.toml", "shear_lees_edwards.toml"
 
@@ -56,11 +65,6 @@ def shear_points(
     return table
 
 
-def _ratio(bc: tuple[float, float], le: tuple[float, float]) -> tuple[float, float]:
-    r = bc[0] / le[0]
-    return r, abs(r) * math.hypot(bc[1] / bc[0], le[1] / le[0])
-
-
 def _agreement(r: tuple[float, float], failed: dict[str, str], case: str) -> str:
     """BC/LE with its z-score, or the reason the case's points failed."""
     why = [f"{n}: {m.split(';')[0]}" for n, m in failed.items() if n.startswith(case)]
@@ -86,7 +90,7 @@ def run_fig5(quick: bool, out: Path, workers: int) -> ItemResult:
                 paper,
                 bc[0],
                 bc[1],
-                _agreement(_ratio(bc, le), t["failed"], f"eta{e:g}_"),
+                _agreement(ratio_with_error(bc, le), t["failed"], f"eta{e:g}_"),
             )
         )
     for p in (0.0, *pbs):
@@ -99,7 +103,7 @@ def run_fig5(quick: bool, out: Path, workers: int) -> ItemResult:
                 paper,
                 bc[0],
                 bc[1],
-                _agreement(_ratio(bc, le), t["failed"], f"{key}_"),
+                _agreement(ratio_with_error(bc, le), t["failed"], f"{key}_"),
             )
         )
     series = []
@@ -165,7 +169,9 @@ def run_fig6(quick: bool, out: Path, workers: int) -> ItemResult:
                     paper,
                     bc[0],
                     bc[1],
-                    _agreement(_ratio(bc, le), t["failed"], f"eta{e:g}_g{g:g}_"),
+                    _agreement(
+                        ratio_with_error(bc, le), t["failed"], f"eta{e:g}_g{g:g}_"
+                    ),
                 )
             )
         for m, st in (("bc", "o-"), ("le", "s--")):
