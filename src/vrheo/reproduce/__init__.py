@@ -19,6 +19,7 @@ from .fig10 import ITEM as FIG10
 from .fig11 import FIG11
 from .fig12 import FIG12
 from .shear import FIG5, FIG6
+from .threed import ITEM as THREED
 
 #: every item, by name
 ITEMS: dict[str, Item] = {
@@ -35,6 +36,7 @@ ITEMS: dict[str, Item] = {
         FIG11,
         FIG12,
         STAGNATION,
+        THREED,
     )
 }
 
