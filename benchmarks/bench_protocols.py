@@ -76,10 +76,18 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument(
+        "--only",
+        default="",
+        help="time only the pairs whose label contains this (e.g. Green-Kubo)",
+    )
+    ap.add_argument("--out", default=str(HERE / "results" / "bench_protocols.json"))
     args = ap.parse_args()
-    exps = {k: build(k, args.threads, args.steps) for k in CASES}
-    best = {k: float("inf") for k in CASES}
-    raw: dict[str, list[float]] = {k: [] for k in CASES}
+    pairs = {k: v for k, v in PAIRS.items() if args.only in k}
+    cases = sorted({c for pair in pairs.values() for c in pair}, key=list(CASES).index)
+    exps = {k: build(k, args.threads, args.steps) for k in cases}
+    best = {k: float("inf") for k in cases}
+    raw: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.rounds):
         for k, exp in exps.items():
             t0 = time.perf_counter()
@@ -101,11 +109,11 @@ def main() -> None:
         rate = n / best[k]
         out["cases"][k] = {"n": n, "particle_steps_per_s": rate, "s_per_step": raw[k]}
         print(f"{k:34s} N = {n:6d}  {rate:.3e} particle-steps/s")
-    for label, (a, b) in PAIRS.items():
+    for label, (a, b) in pairs.items():
         over = best[a] / best[b] - 1.0
         out["overheads"][label] = over
         print(f"{label:34s} adds {100 * over:+.1f} % to a step")
-    path = HERE / "results" / "bench_protocols.json"
+    path = Path(args.out)
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"written {path}")
 

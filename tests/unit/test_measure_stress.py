@@ -400,3 +400,30 @@ def test_fused_whole_box_virial_equals_separate_pass(case):
     # steps no sampler wants: no virial summed
     sim.run(1)
     assert sim.pair_virial_step == -1
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+def test_total_only_fused_virial_equals_separate_pass(case):
+    """Green-Kubo alone asks for the total virial only ((N, 9), summed from
+    the pair force in registers): its whole-box stress equals the stress
+    module's own pass, and a sampler that needs the parts still gets them."""
+    from vrheo.measure.green_kubo import GreenKuboSampler
+
+    sim = _case_sim(case)
+    stream = getattr(sim, "streaming_velocity", None)
+    gk = GreenKuboSampler(40, start=2, max_lag=8, blocks=2)
+    sim.add(gk)
+    sim.run(5)
+    assert sim.pair_virial_step == 5 and sim.pair_virial.shape == (sim.state.n, 9)
+    grid = BinGrid(sim.L, sim.state.dim, None, 1)
+    ref = ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0)
+    ref = -ref / grid.volume
+    scale = np.abs(ref).max()
+    assert scale > 1.0
+    np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+    # a whole-box stress sampler on the same step makes the pass sum by part
+    sim.add(StressSampler(None, period=6, streaming=stream, start=6))
+    sim.run(1)
+    assert sim.pair_virial.shape == (sim.state.n, 27)
+    ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
+    np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)

@@ -85,20 +85,27 @@ def correlator_add(w, shift, head, count, corr, ncorr, acc, nacc, p, m):
 @njit(cache=True)
 def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
     """Whole-box total stress ``-(sum_i m v v + sum_pairs f (x) r)/V`` (3, 3)
-    from the engine's per-row fused virial (N, 27: conservative, dissipative,
-    random parts) of this step; the same numbers as ``ik_stress_sums`` over
-    the box as one bin, summed in one pass without Python overhead."""
+    from the engine's per-row fused virial of this step, (N, 27) by part
+    (conservative, dissipative, random) or (N, 9) the total; the same numbers
+    as ``ik_stress_sums`` over the box as one bin, summed in one pass without
+    Python overhead."""
     for a in range(3):
         for b in range(3):
             out[a, b] = 0.0
     n = pair_virial.shape[0]
+    parts = pair_virial.shape[1] // 9
     for i in range(n):
         for a in range(dim):
             for b in range(dim):
                 k = 3 * a + b
-                out[a, b] += (
-                    pair_virial[i, k] + pair_virial[i, 9 + k] + pair_virial[i, 18 + k]
-                )
+                if parts == 3:
+                    out[a, b] += (
+                        pair_virial[i, k]
+                        + pair_virial[i, 9 + k]
+                        + pair_virial[i, 18 + k]
+                    )
+                else:
+                    out[a, b] += pair_virial[i, k]
         if frozen[i] == 0:
             for a in range(dim):
                 for b in range(dim):
@@ -251,6 +258,9 @@ class GreenKuboSampler:
         self.correlators = [
             MultipleTauCorrelator(nch, self.levels) for _ in range(self.blocks)
         ]
+
+    #: the total virial is enough (the engine's cheaper fused sum)
+    pair_virial_parts = False
 
     def wants_pair_virial(self, step: int) -> bool:
         """Every production step: the engine sums the virial in its force pass."""

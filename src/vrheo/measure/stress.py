@@ -292,6 +292,7 @@ def ik_stress_sums(
         and grid.exact_box  # (the whole box as one bin)
         and not force_clipping
         and getattr(sim, "pair_virial_step", -1) == st.step
+        and sim.pair_virial.shape[1] == 27  # (summed by part)
     )
     if fused:
         # the integrator's force pass of this step summed the virial already

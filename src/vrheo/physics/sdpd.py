@@ -125,6 +125,8 @@ def _force_row(
     c0 = c1 = c2 = c3 = c4 = c5 = 0.0
     d0 = d1 = d2 = d3 = d4 = d5 = 0.0
     e0 = e1 = e2 = e3 = e4 = e5 = 0.0
+    # total virial f_ij (x) r_ij of row i (want_virial 2), row-major 3 x 3
+    t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
     for k in range(start[i], start[i + 1]):
@@ -152,7 +154,19 @@ def _force_row(
         force[j, 0] -= gx
         force[j, 1] -= gy
         force[j, 2] -= gz
-        if want_virial:
+        if want_virial == 2:
+            # total only (Green-Kubo): the pair force already in registers
+            t0 += gx * dx
+            t1 += gx * dy
+            t3 += gy * dx
+            t4 += gy * dy
+            if dim == 3:
+                t2 += gx * dz
+                t5 += gy * dz
+                t6 += gz * dx
+                t7 += gz * dy
+                t8 += gz * dz
+        elif want_virial == 1:
             # fused whole-box virial (no second pass over the pairs); the
             # pair is visited once, its f_ij (x) r_ij goes to row i
             if use_perp:
@@ -193,7 +207,10 @@ def _force_row(
     force[i, 0] += fx
     force[i, 1] += fy
     force[i, 2] += fz
-    if want_virial:
+    if want_virial == 2:
+        for k, w in enumerate((t0, t1, t2, t3, t4, t5, t6, t7, t8)):
+            virial[i, k] += w
+    elif want_virial == 1:
         for p, w in enumerate(
             (
                 (c0, c1, c2, c3, c4, c5),
@@ -240,10 +257,14 @@ def compute_sdpd_forces(
             of F, a, b (docs/theory.md section 4.2), the noise amplitudes
             sqrt(2 kT (a+b)/dt), sqrt(2 kT a/dt), step key, noise kind.
         force: (N,3) output [force].
-        want_virial: also accumulate the pair virial of this force pass.
-        virial: (N, 27) output when ``want_virial`` (zeroed by the caller),
-            ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]`` with p = 0,
-            1, 2 the conservative, dissipative and random parts, each pair
+        want_virial: also accumulate the pair virial of this force pass: 0
+            no, 1 by part, 2 the total only (cheaper: the pair force is
+            already in registers).
+        virial: output when ``want_virial`` (zeroed by the caller): (N, 27)
+            by part, ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``
+            with p = 0, 1, 2 the conservative, dissipative and random parts,
+            or (N, 9) the total ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``;
+            each pair
             once, in the row of its lower index ``i`` (wall-wall pairs left
             out): the rows sum to the whole-box ``sum_{i<j} f_ij (x) r_ij``
             of docs/theory.md section 7 that ``measure.stress`` computes in a

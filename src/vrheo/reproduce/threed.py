@@ -31,24 +31,25 @@ from .core import (
 )
 
 BC, LE = "bc_3d.toml", "shear_lees_edwards_3d.toml"
-#: run lengths [steps] of the extension points: with the shear point's 4000
-#: they split evenly over two workers (~1 hour on this project's 2 cores)
-EXTENSION_STEPS = 2200
-#: (point, [flow] table, results key, Newtonian value of key / eta_s)
+#: (point, preset, results key, Newtonian value of key / eta_s, eps_dot,
+#: steps). Planar extension at eps_dot = 2 (corner speeds 11, Ma 0.14) lost
+#: a particle's density below 0.5 within 89 steps; at 1 it runs, 3000 steps
+#: for its halved signal. The run lengths split the ~2 hours of the four
+#: points evenly over two workers.
 EXTENSIONS = (
-    ("planar", "planar_extension", "eta_E", 4.0),
-    ("uniaxial", "uniaxial_extension", "eta_U", 3.0),
+    ("planar", "planar_extension", "eta_E", 4.0, 1.0, 3000),
+    ("uniaxial", "uniaxial_extension", "eta_U", 3.0, 2.0, 2200),
 )
 
 
 def _points(quick: bool) -> dict[str, dict[str, Any]]:
     """The four runs: BC shear, planar, uniaxial, and the LE reference."""
     points = {"shear_bc": base_config(BC)}
-    for name, preset, _, _ in EXTENSIONS:
-        flow = {"preset": preset, "epsilon_dot": 2.0, "N_u": 1}
+    for name, preset, _, _, rate, steps in EXTENSIONS:
+        flow = {"preset": preset, "epsilon_dot": rate, "N_u": 1}
         keys = {
             "flow": flow,
-            "run.steps": EXTENSION_STEPS,
+            "run.steps": steps,
             "measurement.profile_axis": "x",
         }
         points[f"{name}_bc"] = with_keys(base_config(BC), keys)
@@ -93,7 +94,7 @@ def run_3d(quick: bool, out: Path, workers: int) -> ItemResult:
         note += f" ({_zero(le)})"
         rows.append(Row(f"3D shear: {key}", "0 (Newtonian)", *bc, note))
     ratios = [ratio_with_error(eta_bc, eta_le)]
-    for name, _, key, newtonian in EXTENSIONS:
+    for name, _, key, newtonian, _, _ in EXTENSIONS:
         tr = ratio_with_error(value(res[f"{name}_bc"], key), eta_le)
         data[f"trouton_{name}"] = tr
         ratios.append((tr[0] / newtonian, tr[1] / newtonian))

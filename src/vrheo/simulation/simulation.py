@@ -131,9 +131,12 @@ class Simulation:
         self._w0, self._f0 = w0, f0
         self._forces_valid = False
         # whole-box pair virial fused into the force pass, on the steps where
-        # an operation asks for it (``wants_pair_virial(step)``)
+        # an operation asks for it (``wants_pair_virial(step)``): (N, 27) by
+        # part, or (N, 9) the total when no asking operation needs the parts
+        # (its ``pair_virial_parts`` is False, e.g. Green-Kubo)
         self.pair_virial: np.ndarray | None = None
         self.pair_virial_step = -1
+        self._virial_buffers: dict[int, np.ndarray] = {}
         self._no_virial = np.zeros((1, 27))
 
     # -- set-up ----------------------------------------------------------------
@@ -278,17 +281,16 @@ class Simulation:
         self._update_neighbors()  # may re-sort the state: read arrays after it
         self.compute_density()
         v = st.vel_pred if predictor else st.vel
-        # only the step's predictor pass: the forces the stress samples
-        want = predictor and any(
-            op.wants_pair_virial(st.step)
-            for op in self.operations
-            if hasattr(op, "wants_pair_virial")
-        )
+        mode = self._virial_mode(st.step) if predictor else 0
+        want = mode > 0
         if want:
-            if self.pair_virial is None or self.pair_virial.shape[0] != st.n:
-                self.pair_virial = np.zeros((st.n, 27))
+            cols = 27 if mode == 1 else 9
+            buf = self._virial_buffers.get(cols)
+            if buf is None or buf.shape[0] != st.n:
+                buf = self._virial_buffers[cols] = np.zeros((st.n, cols))
             else:
-                self.pair_virial[:] = 0.0
+                buf[:] = 0.0
+            self.pair_virial = buf
         compute_sdpd_forces(
             st.pos,
             v,
@@ -308,13 +310,24 @@ class Simulation:
             self.le_dv,
             self.pair_params(),
             st.force,
-            want,
+            mode,
             self.pair_virial if want else self._no_virial,
         )
         self.pair_virial_step = st.step if want else -1
         for op in self.force_operations:
             op.add_forces(self)
         self._forces_valid = True
+
+    def _virial_mode(self, step: int) -> int:
+        """The fused virial ``step``'s force pass sums: 0 none, 1 by part
+        (conservative, dissipative, random), 2 the total only; only the
+        step's predictor pass asks (the forces the stress samples)."""
+        parts = [
+            getattr(op, "pair_virial_parts", True)
+            for op in self.operations
+            if hasattr(op, "wants_pair_virial") and op.wants_pair_virial(step)
+        ]
+        return 0 if not parts else (1 if any(parts) else 2)
 
     # -- the loop --------------------------------------------------------------
     def run(self, n_steps: int) -> None:
