@@ -80,6 +80,7 @@ class SimulationView(Protocol):
     le_dv: float
     pair_virial: np.ndarray | None
     pair_virial_step: int
+    pair_virial_region: tuple[np.ndarray, np.ndarray] | None
 
     @property
     def step(self) -> int:

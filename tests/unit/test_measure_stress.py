@@ -427,3 +427,35 @@ def test_total_only_fused_virial_equals_separate_pass(case):
     assert sim.pair_virial.shape == (sim.state.n, 27)
     ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+@pytest.mark.parametrize("where", ["inside", "at_faces"])
+def test_fused_region_virial_equals_separate_pass(case, where):
+    """A one-bin region sampler (the core) takes the virial the force pass
+    summed with segment fractions: the same stress as the region's own pass,
+    for a region inside the box and one reaching its faces (pairs across
+    the faces, Lees-Edwards images); a second region on the same step is
+    not served and makes its own pass."""
+    sim = _case_sim(case)
+    dim = sim.state.dim
+    stream = getattr(sim, "streaming_velocity", None)
+    L = sim.L[:dim]
+    lo, hi = (0.3 * L, 0.8 * L) if where == "inside" else (0.0 * L, 0.45 * L)
+    other = (0.5 * L, 0.9 * L)
+    fused = StressSampler((lo, hi), period=3, streaming=stream, start=3)
+    apart = StressSampler((lo, hi), period=3, streaming=stream, start=3,
+                          fused_virial=False)  # fmt: skip
+    second = StressSampler(other, period=3, streaming=stream, start=3)
+    second_apart = StressSampler(other, period=3, streaming=stream, start=3,
+                                 fused_virial=False)  # fmt: skip
+    for s in (fused, apart, second, second_apart):
+        sim.add(s)
+    sim.run(9)
+    assert sim.pair_virial_step == 9 and sim.pair_virial_region is not None
+    assert np.array_equal(sim.pair_virial_region[0], fused.grid.lo)
+    for a, b in ((fused, apart), (second, second_apart)):
+        assert a.steps == b.steps == [3, 6, 9]
+        scale = np.abs(b.series).max()
+        assert np.abs(b.series[:, 1:4]).max() > 1.0
+        np.testing.assert_allclose(a.series, b.series, rtol=0, atol=1e-12 * scale)

@@ -23,18 +23,18 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..geometry.segments import (
+    deposit_segment,
+    region_fraction,
+    row_far_from_region,
+    segment_misses_region,
+)
 from ..neighbors.verlet import minimum_image
 from ..physics.sdpd_pair import (
     pair_force_parts,
     pair_row,
     pair_separation,
     sdpd_pair,
-)
-from .ik_geometry import (
-    deposit_segment,
-    region_fraction,
-    row_far_from_region,
-    segment_misses_region,
 )
 
 # parts of the stress: the second axis of the (n_bins, N_PARTS, 3, 3) sums

@@ -40,7 +40,7 @@ Conventions:
   into a fixed number of chunks (``N_CHUNKS``, independent of the thread
   count), one bin buffer per chunk, buffers reduced serially in chunk order.
 * The pair pass runs over the engine's half (j > i) Verlet list ``sim.nlist``.
-* Modules: ``measure.ik_geometry`` (segment clipping and deposition),
+* Modules: ``geometry.segments`` (segment clipping and deposition),
   ``measure.ik_kernels`` (the compiled kernels and the part indices), this
   module (bin grids, the Python drivers and the sampler; it re-exports the
   kernels' public names).
@@ -52,8 +52,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ..geometry.segments import region_fraction, segment_fraction
 from ..neighbors.verlet import minimum_image
-from .ik_geometry import region_fraction, segment_fraction
 from .ik_kernels import (
     N_CHUNKS,
     N_PARTS,
@@ -193,6 +193,18 @@ def peculiar_velocity(
     return np.ascontiguousarray(vel - vbar)
 
 
+def _same_region(grid: BinGrid, region) -> bool:
+    """Whether the engine's fused virial (``region``: None for the whole box,
+    else its corners) is the one bin of ``grid``."""
+    if grid.n_bins != 1:
+        return False
+    if region is None:
+        return bool(grid.exact_box)
+    return not grid.exact_box and bool(
+        np.array_equal(region[0], grid.lo) and np.array_equal(region[1], grid.hi)
+    )
+
+
 def _pair_virial_pass(
     sim, grid: BinGrid, force_clipping: bool, random: bool, out: np.ndarray
 ) -> None:
@@ -289,10 +301,10 @@ def ik_stress_sums(
     out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
     fused = (
         fused
-        and grid.exact_box  # (the whole box as one bin)
         and not force_clipping
         and getattr(sim, "pair_virial_step", -1) == st.step
         and sim.pair_virial.shape[1] == 27  # (summed by part)
+        and _same_region(grid, getattr(sim, "pair_virial_region", None))
     )
     if fused:
         # the integrator's force pass of this step summed the virial already
@@ -408,10 +420,13 @@ class StressSampler:
             random virial has zero mean, so leaving it out is an unbiased
             variance reduction (docs/theory.md section 7), the same as
             ``total_series(include_random=False)``.
-        fused_virial: for the whole box as one bin (``region=None``, one
-            bin), let the engine sum the pair virial inside the force pass of
+        fused_virial: with one bin (the whole box, or a region such as the
+            core), let the engine sum the pair virial inside the force pass of
             the sampled steps (default) instead of a second pass over the
-            pairs; the same forces, summed in another order (round-off).
+            pairs; the same forces and segment fractions, summed in another
+            order (round-off). Of several one-bin samplers on one step, the
+            engine serves one (the whole box first); the others make their
+            own pass.
 
     Attributes after a run:
         ``n_samples``; ``mean`` (n_bins, N_PARTS, 3, 3) time-averaged stress
@@ -437,6 +452,7 @@ class StressSampler:
         self.random_virial = bool(random_virial)
         self.fused_virial = bool(fused_virial)
         self._fused = False
+        self.pair_virial_region: tuple[np.ndarray, np.ndarray] | None = None
         self.region = region
         self.bins = bins
         self.period = int(period)
@@ -453,13 +469,18 @@ class StressSampler:
         """Build the bin grid for the simulation's box."""
         self.grid = BinGrid(sim.L, sim.state.dim, self.region, self.bins)
         self._sum = np.zeros((self.grid.n_bins, N_PARTS, 3, 3))
-        # exact_box: the whole box as one bin
-        self._fused = self.fused_virial and self.grid.exact_box
+        # one bin: the engine sums its virial in the force pass (the whole box
+        # or, weighted by segment fractions, a region such as the core)
+        self._fused = self.fused_virial and self.grid.n_bins == 1
+        self.pair_virial_region = (
+            None if self.grid.exact_box else (self.grid.lo.copy(), self.grid.hi.copy())
+        )
 
     def wants_pair_virial(self, step: int) -> bool:
         """Whether the engine should sum the pair virial in the force pass of
-        ``step``: on this sampler's steps, when it samples the whole box as one
-        bin (then no second pass over the pairs is needed)."""
+        ``step``: on this sampler's steps, when it samples one bin (the whole
+        box, or the region ``pair_virial_region``); then no second pass over
+        the pairs is needed."""
         return self._fused and step >= self.start and step % self.period == 0
 
     def __call__(self, sim) -> None:

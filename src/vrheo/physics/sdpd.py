@@ -29,6 +29,7 @@ import math
 
 from numba import njit, prange
 
+from ..geometry.segments import region_fraction, row_far_from_region
 from ..neighbors.verlet import minimum_image
 from ..smoothing.lucy import lucy_w_clipped
 from .eos import tait_pressure
@@ -112,13 +113,19 @@ def compute_density(
 @njit(inline="always", cache=True)
 def _force_row(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-    le_offset, le_dv, pp, force, want_virial, virial,
+    le_offset, le_dv, pp, force, want_virial, virial, lo, hi,
 ):  # fmt: skip
     """Row ``i`` of ``compute_sdpd_forces``: the pairs listed with ``i``, each
     added to ``i`` and subtracted from ``j`` (f_ji = -f_ij); ``dim`` a literal
     2 or 3 (so each dimension compiles to its own loop)."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
+    # by part: the whole box (1), or the region [lo, hi) (3) for the rows
+    # whose pairs can reach it, each pair weighted by its segment fraction
+    near = want_virial == 3 and not row_far_from_region(
+        pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, math.sqrt(h2)
+    )
+    by_part = want_virial == 1 or near
     fx = 0.0
     fy = 0.0
     fz = 0.0
@@ -166,51 +173,60 @@ def _force_row(
                 t6 += gz * dx
                 t7 += gz * dy
                 t8 += gz * dz
-        elif want_virial == 1:
-            # fused whole-box virial (no second pass over the pairs); the
-            # pair is visited once, its f_ij (x) r_ij goes to row i
+        elif by_part:
+            # fused virial (no second pass over the pairs); the pair is
+            # visited once, its w f_ij (x) r_ij goes to row i (w = 1 for the
+            # whole box: exact, the sums are those of weight 1)
+            w = 1.0
+            if near:
+                w = region_fraction(
+                    row.x, row.y, row.z, dx, dy, dz, L, dim, le_offset, lo, hi
+                )
             if use_perp:
                 rv = (dx, dy, dz)
-                qD = (f.nDx, f.nDy, f.nDz)
-                qR = (f.nRx, f.nRy, f.nRz)
+                qD = (w * f.nDx, w * f.nDy, w * f.nDz)
+                qR = (w * f.nRx, w * f.nRy, w * f.nRz)
                 for al in range(dim):
                     for be in range(dim):
                         virial[i, 9 + 3 * al + be] += qD[al] * rv[be]
                         virial[i, 18 + 3 * al + be] += qR[al] * rv[be]
             # the central parts s_p r (x) r are symmetric, summed in
             # registers as w_p (xx, xy, xz, yy, yz, zz)
+            sC = w * f.s_C
+            sD = w * f.s_D
+            sR = w * f.s_R
             rxx = dx * dx
             rxy = dx * dy
             ryy = dy * dy
-            c0 += f.s_C * rxx
-            c1 += f.s_C * rxy
-            c3 += f.s_C * ryy
-            d0 += f.s_D * rxx
-            d1 += f.s_D * rxy
-            d3 += f.s_D * ryy
-            e0 += f.s_R * rxx
-            e1 += f.s_R * rxy
-            e3 += f.s_R * ryy
+            c0 += sC * rxx
+            c1 += sC * rxy
+            c3 += sC * ryy
+            d0 += sD * rxx
+            d1 += sD * rxy
+            d3 += sD * ryy
+            e0 += sR * rxx
+            e1 += sR * rxy
+            e3 += sR * ryy
             if dim == 3:
                 rxz = dx * dz
                 ryz = dy * dz
                 rzz = dz * dz
-                c2 += f.s_C * rxz
-                c4 += f.s_C * ryz
-                c5 += f.s_C * rzz
-                d2 += f.s_D * rxz
-                d4 += f.s_D * ryz
-                d5 += f.s_D * rzz
-                e2 += f.s_R * rxz
-                e4 += f.s_R * ryz
-                e5 += f.s_R * rzz
+                c2 += sC * rxz
+                c4 += sC * ryz
+                c5 += sC * rzz
+                d2 += sD * rxz
+                d4 += sD * ryz
+                d5 += sD * rzz
+                e2 += sR * rxz
+                e4 += sR * ryz
+                e5 += sR * rzz
     force[i, 0] += fx
     force[i, 1] += fy
     force[i, 2] += fz
     if want_virial == 2:
         for k, w in enumerate((t0, t1, t2, t3, t4, t5, t6, t7, t8)):
             virial[i, k] += w
-    elif want_virial == 1:
+    elif by_part:
         for p, w in enumerate(
             (
                 (c0, c1, c2, c3, c4, c5),
@@ -234,7 +250,7 @@ def _force_row(
 def compute_sdpd_forces(
     pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
-    le_dv, pp, force, want_virial, virial,
+    le_dv, pp, force, want_virial, virial, lo, hi,
 ):  # fmt: skip
     """SDPD pair forces on every mobile particle (each pair once, both ends).
 
@@ -259,9 +275,14 @@ def compute_sdpd_forces(
         force: (N,3) output [force].
         want_virial: also accumulate the pair virial of this force pass: 0
             no, 1 by part, 2 the total only (cheaper: the pair force is
-            already in registers).
+            already in registers), 3 by part for the region ``[lo, hi)``
+            ((3,) corners), each pair weighted by the fraction of its
+            segment inside (docs/theory.md section 7; the numbers of
+            ``measure.ik_kernels.one_bin_pair_virial_rows``).
         virial: output when ``want_virial`` (zeroed by the caller): (N, 27)
-            by part, ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``
+            by part (modes 1 and 3; in mode 3 the rows far from the region
+            are left untouched and every term carries its segment fraction),
+            ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``
             with p = 0, 1, 2 the conservative, dissipative and random parts,
             or (N, 9) the total ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``;
             each pair
@@ -284,13 +305,13 @@ def compute_sdpd_forces(
                     _force_row(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
                         start, idx, L, le_offset, le_dv, pp, acc, want_virial,
-                        virial,
+                        virial, lo, hi,
                     )  # fmt: skip
                 else:
                     _force_row(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
                         start, idx, L, le_offset, le_dv, pp, acc, want_virial,
-                        virial,
+                        virial, lo, hi,
                     )  # fmt: skip
     if private:
         _add_chunks(scatter_f.reshape(scatter_f.shape[0], 3 * n), force.reshape(3 * n))

@@ -134,10 +134,14 @@ class Simulation:
         # an operation asks for it (``wants_pair_virial(step)``): (N, 27) by
         # part, or (N, 9) the total when no asking operation needs the parts
         # (its ``pair_virial_parts`` is False, e.g. Green-Kubo)
+        # (an operation's ``pair_virial_region`` (lo, hi): by part over that
+        # region, ``pair_virial_region`` then names it; None: the whole box)
         self.pair_virial: np.ndarray | None = None
         self.pair_virial_step = -1
+        self.pair_virial_region: tuple[np.ndarray, np.ndarray] | None = None
         self._virial_buffers: dict[int, np.ndarray] = {}
         self._no_virial = np.zeros((1, 27))
+        self._no_region = np.zeros(3)
 
     # -- set-up ----------------------------------------------------------------
     def add(self, op: object, trigger: Trigger | None = None) -> None:
@@ -281,7 +285,7 @@ class Simulation:
         self._update_neighbors()  # may re-sort the state: read arrays after it
         self.compute_density()
         v = st.vel_pred if predictor else st.vel
-        mode = self._virial_mode(st.step) if predictor else 0
+        mode, region = self._virial_request(st.step) if predictor else (0, None)
         want = mode > 0
         if want:
             cols = 27 if mode == 1 else 9
@@ -312,22 +316,35 @@ class Simulation:
             st.force,
             mode,
             self.pair_virial if want else self._no_virial,
+            *(region or (self._no_region, self._no_region)),
         )
         self.pair_virial_step = st.step if want else -1
+        self.pair_virial_region = region
         for op in self.force_operations:
             op.add_forces(self)
         self._forces_valid = True
 
-    def _virial_mode(self, step: int) -> int:
-        """The fused virial ``step``'s force pass sums: 0 none, 1 by part
-        (conservative, dissipative, random), 2 the total only; only the
-        step's predictor pass asks (the forces the stress samples)."""
-        parts = [
-            getattr(op, "pair_virial_parts", True)
+    def _virial_request(
+        self, step: int
+    ) -> tuple[int, tuple[np.ndarray, np.ndarray] | None]:
+        """The fused virial ``step``'s force pass sums (only the step's
+        predictor pass asks: the forces the stress samples), and its region:
+        0 none; the whole box (region None) 1 by part (conservative,
+        dissipative, random), 2 the total only; 3 by part over the region of
+        the first asking operation. A whole-box request wins; an operation
+        not served makes a pass of its own."""
+        asks = [
+            op
             for op in self.operations
             if hasattr(op, "wants_pair_virial") and op.wants_pair_virial(step)
         ]
-        return 0 if not parts else (1 if any(parts) else 2)
+        box = [op for op in asks if getattr(op, "pair_virial_region", None) is None]
+        if box:
+            return (1 if any(getattr(op, "pair_virial_parts", True) for op in box)
+                    else 2), None  # fmt: skip
+        if asks:
+            return 3, asks[0].pair_virial_region
+        return 0, None
 
     # -- the loop --------------------------------------------------------------
     def run(self, n_steps: int) -> None:
@@ -429,6 +446,7 @@ class Simulation:
         self.nlist.n_builds = int(sc[7])
         self._forces_valid = bool(int(data["forces_valid"]))
         self.pair_virial_step = -1
+        self.pair_virial_region = None
 
     def _advance_box(self, dt: float) -> None:
         """Hook for deforming/sliding boxes (Lees-Edwards); nothing by default."""

@@ -6,7 +6,8 @@ docs/theory.md section 7 (clipping). The pair segment runs from ``r_i`` to
 their images shifted by the periodic box vectors (with the Lees-Edwards x
 offset for y shifts), so a segment crossing a face counts where it physically
 lies. All functions are inline Numba helpers of the stress kernels in
-``measure.ik_kernels``; lengths are in the box's units, ``z`` is ignored in 2D.
+``measure.ik_kernels`` and of the force pass's fused region virial
+(``physics.sdpd``); lengths are in the box's units, ``z`` is ignored in 2D.
 """
 
 from __future__ import annotations
