@@ -16,17 +16,20 @@ repeated and the fastest repetition kept (the machine is shared):
   sampling every ``k`` steps is ``t_sample / (k t_step)``;
 * ``end_to_end_<case>_every_<k>``: seconds per step with the sampler attached
   (noisier on a shared machine; for reference);
-* ``force_pass`` / ``force_pass_with_fused_virial``: seconds per force pass
-  (``compute_forces``) without and with the whole-box virial summed in it,
-  interleaved on the same state; the excess is added to the ``box_fused``
-  sampler call in the relative cost.
+* ``force_pass`` / ``force_pass_with_fused_virial`` /
+  ``force_pass_with_fused_core_virial``: seconds per force pass
+  (``compute_forces``) without and with the whole-box (core) virial summed
+  in it, interleaved on the same state; the excess is added to the
+  ``box_fused`` (``core_fused``) sampler call in the relative cost.
 
-Cases: ``core`` (one bin = the central half of each edge, the default use),
-``box`` (whole box, one bin, in a pass of its own), ``box_fused`` (the same,
-summed inside the integrator's force pass: the default for the whole box),
-``slabs20`` (20 slabs across the core), and
-each ``*_norandom`` without the random virial (``random_virial=False``).
-Targets: every step < 30 %, every 10 steps < 5 % (one-bin core).
+Cases: ``core`` (one bin = the central half of each edge, in a pass of its
+own), ``core_fused`` (the same, summed inside the integrator's force pass
+with segment fractions: the default for one bin), ``box`` (whole box, one
+bin, in a pass of its own), ``box_fused`` (the same, summed inside the force
+pass: the default for the whole box), ``slabs20`` (20 slabs across the
+core), and each ``*_norandom`` without the random virial
+(``random_virial=False``). Targets, every step: core < 21 %, whole box
+< 14.5 %, 20 slabs < 30 %; every 10 steps < 5 %.
 Writes ``benchmarks/results/bench_stress.json`` with the machine information.
 """
 
@@ -57,9 +60,13 @@ def make_sim(edge: float, seed: int = 1) -> vr.Simulation:
 
 
 class _WantsVirial:
-    """An operation that only asks the engine for the fused virial."""
+    """An operation that only asks the engine for the fused virial (of the
+    whole box, or of ``region`` = (lo, hi))."""
 
     period = 1
+
+    def __init__(self, region=None) -> None:
+        self.pair_virial_region = region
 
     def wants_pair_virial(self, step: int) -> bool:
         return True
@@ -68,10 +75,11 @@ class _WantsVirial:
         pass
 
 
-def force_pass_times(sim: vr.Simulation, calls: int, repeats: int) -> tuple:
+def force_pass_times(
+    sim: vr.Simulation, calls: int, repeats: int, want: _WantsVirial
+) -> tuple:
     """Fastest seconds per ``compute_forces(predictor=True)`` without and with
-    an operation asking for the fused virial, the two interleaved."""
-    want = _WantsVirial()
+    ``want`` asking for the fused virial, the two interleaved."""
     best = [float("inf"), float("inf")]
     for _ in range(repeats):
         for k in (0, 1):
@@ -112,18 +120,20 @@ def main() -> None:
         "core": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
         "box": None,
         "box_fused": None,
+        "core_fused": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
         "slabs20": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
     }
-    bins = {"core": 1, "box": 1, "box_fused": 1, "slabs20": (1, 20)}
+    bins = {"core": 1, "box": 1, "box_fused": 1, "core_fused": 1, "slabs20": (1, 20)}
     # the same without the random virial (StressSampler(random_virial=False):
     # zero-mean part left out, pair random numbers skipped)
     for name in list(regions):
         regions[name + "_norandom"] = regions[name]
         bins[name + "_norandom"] = bins[name]
     rand = {name: not name.endswith("_norandom") for name in regions}
-    # "box": the whole box in a pass of its own; "box_fused": the virial
-    # summed inside the integrator's force pass (the default for the box)
-    fused = {name: name.startswith("box_fused") for name in regions}
+    # "box", "core": a pass of their own; "box_fused", "core_fused": the
+    # virial summed inside the integrator's force pass (the default for one
+    # bin), the core's weighted by segment fractions
+    fused = {name: name.startswith(("box_fused", "core_fused")) for name in regions}
 
     def sampler(name: str, every: int) -> StressSampler:
         return StressSampler(
@@ -146,9 +156,15 @@ def main() -> None:
     results["step"] = t_step
     # the force pass with and without the fused virial, interleaved on the
     # same state (a difference of two noisy step timings is too noisy)
-    t_plain, t_fused = force_pass_times(sim, args.steps, args.repeats)
-    results["force_pass"] = t_plain
+    t_plain, t_fused = force_pass_times(sim, args.steps, args.repeats, _WantsVirial())
+    probe = sampler("core_fused", 1)
+    probe.attach(sim)
+    t_plain2, t_core = force_pass_times(
+        sim, args.steps, args.repeats, _WantsVirial(probe.pair_virial_region)
+    )
+    results["force_pass"] = min(t_plain, t_plain2)
     results["force_pass_with_fused_virial"] = t_fused
+    results["force_pass_with_fused_core_virial"] = t_core
     for name in regions:
         s = sampler(name, 1)
         if fused[name]:
@@ -173,20 +189,27 @@ def main() -> None:
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2
     t_ref = min(t_step, t_step2)
-    extra_force = max(t_fused - t_plain, 0.0)
-    results["fused_virial_in_force_pass"] = extra_force
+    t_plain = results["force_pass"]
+    extra = {
+        "box": max(t_fused - t_plain, 0.0),
+        "core": max(t_core - t_plain, 0.0),
+    }
+    results["fused_virial_in_force_pass"] = extra["box"]
+    results["fused_core_virial_in_force_pass"] = extra["core"]
     rel = {}
     for name in regions:
         for every in (1, 10):
-            t_s = results[f"sample_{name}"] + (extra_force if fused[name] else 0.0)
+            t_x = extra[name.split("_")[0]] if fused[name] else 0.0
+            t_s = results[f"sample_{name}"] + t_x
             rel[f"{name}_every_{every}"] = t_s / (every * t_ref)
             e2e = results[f"end_to_end_{name}_every_{every}"]
             rel[f"{name}_every_{every}_end_to_end"] = (e2e - t_ref) / t_ref
     targets = {
-        "core_every_1": 0.30,
-        "core_every_10": 0.05,
-        "box_fused_every_1": 0.30,
+        "core_fused_every_1": 0.21,
+        "core_fused_every_10": 0.05,
+        "box_fused_every_1": 0.145,
         "box_fused_every_10": 0.05,
+        "slabs20_every_1": 0.30,
     }
     out = {
         "benchmark": "bench_stress",

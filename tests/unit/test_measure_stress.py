@@ -226,6 +226,8 @@ def _case_sim(case: str):
         sim = make_fluid_sim(dim=3, edge=2.0, seed=2, dt=None, zeta=1.0)
         assert sim.fluid.a > 0
         return sim
+    if case == "large":  # regions with rows deep inside (no clipping)
+        return make_fluid_sim(dim=2, edge=6.4, seed=2, dt=None, jitter=0.05)
     sim = make_fluid_sim(dim=2, edge=3.2, seed=2, dt=None, jitter=0.05)
     if case == "frozen":
         sim.state.frozen[:] = (sim.state.pos[:, 1] < 0.5).astype(np.uint8)
@@ -429,7 +431,9 @@ def test_total_only_fused_virial_equals_separate_pass(case):
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
 
 
-@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+@pytest.mark.parametrize(
+    "case", ["periodic", "lees_edwards", "a_term", "frozen", "large"]
+)
 @pytest.mark.parametrize("where", ["inside", "at_faces"])
 def test_fused_region_virial_equals_separate_pass(case, where):
     """A one-bin region sampler (the core) takes the virial the force pass

@@ -143,6 +143,17 @@ def row_far_from_region(x, y, z, lo, hi, L, dim, le_offset, h):
 
 
 @njit(inline="always", cache=True)
+def row_deep_in_region(x, y, z, lo, hi, dim, h):
+    """True when every pair segment of length < h starting at (x, y, z) lies
+    inside the region [lo, hi) (its fraction is exactly 1: no clipping)."""
+    if x - h < lo[0] or x + h >= hi[0]:
+        return False
+    if y - h < lo[1] or y + h >= hi[1]:
+        return False
+    return dim == 2 or (z - h >= lo[2] and z + h < hi[2])
+
+
+@njit(inline="always", cache=True)
 def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
     """Fraction ``ell`` of the segment ``r_i -> r_i - r_ij`` inside ``[lo, hi)``.
 

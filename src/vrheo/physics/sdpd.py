@@ -29,7 +29,11 @@ import math
 
 from numba import njit, prange
 
-from ..geometry.segments import region_fraction, row_far_from_region
+from ..geometry.segments import (
+    region_fraction,
+    row_deep_in_region,
+    row_far_from_region,
+)
 from ..neighbors.verlet import minimum_image
 from ..smoothing.lucy import lucy_w_clipped
 from .eos import tait_pressure
@@ -122,8 +126,12 @@ def _force_row(
     h2 = pp.h2
     # by part: the whole box (1), or the region [lo, hi) (3) for the rows
     # whose pairs can reach it, each pair weighted by its segment fraction
+    # (rows deep inside it: every fraction is 1, none is computed)
     near = want_virial == 3 and not row_far_from_region(
         pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, math.sqrt(h2)
+    )
+    clip = near and not row_deep_in_region(
+        pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, dim, math.sqrt(h2)
     )
     by_part = want_virial == 1 or near
     fx = 0.0
@@ -178,7 +186,7 @@ def _force_row(
             # visited once, its w f_ij (x) r_ij goes to row i (w = 1 for the
             # whole box: exact, the sums are those of weight 1)
             w = 1.0
-            if near:
+            if clip:
                 w = region_fraction(
                     row.x, row.y, row.z, dx, dy, dz, L, dim, le_offset, lo, hi
                 )
