@@ -3,6 +3,8 @@
 Usage::
 
     python benchmarks/bench_examples.py [--rounds 2]
+    python benchmarks/bench_examples.py --only uniaxial --threads 2 \
+        --base-src /tmp/base/src --rounds 2   # this build against another
 
 The engine benchmark (``bench_engine.py``) times a bare fluid at dt = 1e-4.
 Production runs differ: the automatic dt is larger (so particles move further
@@ -13,7 +15,9 @@ at 1 and then 2 Numba threads, alternating, for ``--rounds`` rounds, and reads
 the run's own timer (``results.json``, ``performance``: the stepping loop,
 set-up and compilation excluded). It reports particle-steps per second,
 simulated time per wall second times N (``N dt steps / s``, the figure that
-compares runs at different dt), and the gain of the second thread. Writes
+compares runs at different dt), and the gain of the second thread. With
+``--base-src`` each run is repeated with that build's ``src/`` (the two
+alternating) and the ratio of the best runs is printed. Writes
 ``benchmarks/results/bench_examples.json``.
 """
 
@@ -40,10 +44,11 @@ EXAMPLES = (
 )
 
 
-def run_example(name: str, steps: int, threads: int) -> dict:
-    """One ``vrheo run`` of an example; its performance record and dt."""
+def run_example(name: str, steps: int, threads: int, src: Path = ROOT / "src") -> dict:
+    """One ``vrheo run`` of an example with the build in ``src``; its
+    performance record and dt."""
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-    env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    env["PYTHONPATH"] = str(src) + os.pathsep + env.get("PYTHONPATH", "")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         example = str(ROOT / "examples" / name)
@@ -64,7 +69,20 @@ def run_example(name: str, steps: int, threads: int) -> dict:
         "particle_steps_per_s": rate,
         "n_sim_time_per_s": rate * payload["dt"],
         "wall_time_s": perf["wall_time_s"],
+        "src": str(src),
     }
+
+
+def best_of(raw: list[dict], name: str, threads: int, src: str) -> dict:
+    """The fastest run of an example at a thread count with one build."""
+    return max(
+        (
+            x
+            for x in raw
+            if x["example"] == name and x["threads"] == threads and x["src"] == src
+        ),
+        key=lambda x: x["particle_steps_per_s"],
+    )
 
 
 def main() -> None:
@@ -72,23 +90,42 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "results" / "bench_examples.json"))
+    ap.add_argument("--only", default="", help="examples whose name contains this")
+    ap.add_argument("--threads", default="1,2", help="thread counts, e.g. 2")
+    ap.add_argument("--base-src", default=None, help="src/ of a build to compare")
     args = ap.parse_args()
+    examples = [(n, s) for n, s in EXAMPLES if args.only in n]
+    counts = [int(t) for t in args.threads.split(",")]
+    srcs = [ROOT / "src"] + ([Path(args.base_src)] if args.base_src else [])
     raw: list[dict] = []
     for r in range(args.rounds):
-        for name, steps in EXAMPLES:
-            for threads in (1, 2):
-                raw.append(run_example(name, steps, threads))
+        for name, steps in examples:
+            for threads in counts:
+                for src in srcs:
+                    raw.append(run_example(name, steps, threads, src))
         print(f"round {r + 1}/{args.rounds} done", flush=True)
-    summary = {}
-    for name, _ in EXAMPLES:
-        best = {
-            t: max(
-                (x for x in raw if x["example"] == name and x["threads"] == t),
-                key=lambda x: x["particle_steps_per_s"],
-            )
-            for t in (1, 2)
-        }
-        one, two = best[1], best[2]
+    summary: dict = {}
+    this = str(ROOT / "src")
+    for name, _ in examples:
+        if args.base_src:
+            for t in counts:
+                new = best_of(raw, name, t, this)
+                old = best_of(raw, name, t, str(Path(args.base_src)))
+                ratio = new["particle_steps_per_s"] / old["particle_steps_per_s"]
+                summary[f"{name} ({t} threads)"] = {
+                    "this_build": new,
+                    "base": old,
+                    "this_over_base": ratio,
+                }
+                print(
+                    f"{name:32s} {t} threads: base {old['wall_time_s']:.1f} s "
+                    f"({old['particle_steps_per_s']:.3e}), this build "
+                    f"{new['wall_time_s']:.1f} s ({new['particle_steps_per_s']:.3e})"
+                    f": x{ratio:.2f}"
+                )
+        if counts != [1, 2]:
+            continue
+        one, two = best_of(raw, name, 1, this), best_of(raw, name, 2, this)
         gain = two["particle_steps_per_s"] / one["particle_steps_per_s"]
         summary[name] = {
             "one_thread": one,
@@ -107,6 +144,7 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "benchmark": "bench_examples", "rounds": args.rounds,
+        "base_src": args.base_src,
         "date": time.strftime("%Y-%m-%d %H:%M:%S"), "summary": summary, "raw": raw,
     }, indent=2))  # fmt: skip
     print(f"wrote {out}")
