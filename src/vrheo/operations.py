@@ -29,7 +29,7 @@ module, never the simulation loop itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -80,7 +80,9 @@ class SimulationView(Protocol):
     le_dv: float
     pair_virial: np.ndarray | None
     pair_virial_step: int
-    pair_virial_region: tuple[np.ndarray, np.ndarray] | None
+    pair_virial_bins: np.ndarray | None
+    pair_virial_mode: int
+    pair_virial_grid: Any
 
     @property
     def step(self) -> int:

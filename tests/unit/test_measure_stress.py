@@ -456,10 +456,38 @@ def test_fused_region_virial_equals_separate_pass(case, where):
     for s in (fused, apart, second, second_apart):
         sim.add(s)
     sim.run(9)
-    assert sim.pair_virial_step == 9 and sim.pair_virial_region is not None
-    assert np.array_equal(sim.pair_virial_region[0], fused.grid.lo)
+    assert sim.pair_virial_step == 9 and sim.pair_virial_mode == 3
+    assert sim.pair_virial_grid is fused.grid
     for a, b in ((fused, apart), (second, second_apart)):
         assert a.steps == b.steps == [3, 6, 9]
         scale = np.abs(b.series).max()
         assert np.abs(b.series[:, 1:4]).max() > 1.0
         np.testing.assert_allclose(a.series, b.series, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize(
+    "case", ["periodic", "lees_edwards", "a_term", "frozen", "large"]
+)
+@pytest.mark.parametrize("where", ["box", "inside", "at_faces"])
+def test_fused_bins_equal_separate_pass(case, where):
+    """A sampler of several bins (slabs over the core, a grid over the box)
+    takes the bins the force pass deposited block by block: the same stress
+    per bin as the binned pass of its own."""
+    sim = _case_sim(case)
+    dim = sim.state.dim
+    stream = getattr(sim, "streaming_velocity", None)
+    L = sim.L[:dim]
+    region = {"box": None, "inside": (0.3 * L, 0.8 * L), "at_faces": (0 * L, 0.45 * L)}
+    bins = (3, 2, 2)[:dim] if where == "box" else (1, 5, 1)[:dim]
+    kw = {"period": 3, "streaming": stream, "start": 3}
+    fused = StressSampler(region[where], bins, **kw)
+    apart = StressSampler(region[where], bins, fused_virial=False, **kw)
+    sim.add(fused)
+    sim.add(apart)
+    sim.run(9)
+    assert sim.pair_virial_step == 9 and sim.pair_virial_mode == 4
+    assert fused.steps == apart.steps == [3, 6, 9]
+    scale = np.abs(apart.mean).max()
+    assert np.abs(apart.mean[:, 1:4]).max() > 1.0
+    np.testing.assert_allclose(fused.mean, apart.mean, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(fused.series, apart.series, rtol=0, atol=1e-12 * scale)

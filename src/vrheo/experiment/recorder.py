@@ -2,9 +2,10 @@
 of a run's measured region (the core of a boundary-driven flow, else the
 whole box), kept in NumPy arrays that go into the checkpoint.
 
-The region's stress comes from one Irving-Kirkwood pair pass per sample
+The region's stress comes from one Irving-Kirkwood pair sum per sample
 (``vrheo.measure.stress.ik_stress_sums``) that gives the slab stresses and,
-summed, the region stress (docs/theory.md section 7).
+summed, the region stress (docs/theory.md section 7); the engine sums it in
+the force pass of the sampled step (``wants_pair_virial``).
 """
 
 from __future__ import annotations
@@ -211,6 +212,17 @@ class Recorder:
         (the slab profile's grid: one IK pass serves both)."""
         self.slabs.attach(sim)
         self.grid = self.slabs.grid
+
+    def wants_pair_virial(self, step: int) -> bool:
+        """On its sample steps the engine sums the slabs' pair virial in its
+        force pass (``pair_virial_grid``), so no second pass over the pairs
+        is needed."""
+        return self.grid is not None and step % self.period == 0
+
+    @property
+    def pair_virial_grid(self) -> BinGrid | None:
+        """The slab grid of the measured region (the fused virial's bins)."""
+        return self.grid
 
     def _mask(self, pos: np.ndarray) -> np.ndarray:
         D = self.dim

@@ -276,7 +276,7 @@ class GreenKuboSampler:
         if self.grid is None:
             self.attach(sim)
         assert self.grid is not None
-        if sim.pair_virial_step == st.step and sim.pair_virial_region is None:
+        if sim.pair_virial_step == st.step and sim.pair_virial_mode in (1, 2):
             # the engine summed this step's virial in its force pass
             sigma = self._sigma
             box_stress_from_virial(

@@ -193,15 +193,19 @@ def peculiar_velocity(
     return np.ascontiguousarray(vel - vbar)
 
 
-def _same_region(grid: BinGrid, region) -> bool:
-    """Whether the engine's fused virial (``region``: None for the whole box,
-    else its corners) is the one bin of ``grid``."""
-    if grid.n_bins != 1:
+def _same_grid(grid: BinGrid, sim) -> bool:
+    """Whether the engine's fused virial of this step (``sim.pair_virial_mode``
+    over ``sim.pair_virial_grid``) is by part over ``grid``."""
+    mode = sim.pair_virial_mode
+    if grid.exact_box:
+        return mode == 1
+    other = sim.pair_virial_grid
+    if mode not in (3, 4) or other is None or other.n_bins != grid.n_bins:
         return False
-    if region is None:
-        return bool(grid.exact_box)
-    return not grid.exact_box and bool(
-        np.array_equal(region[0], grid.lo) and np.array_equal(region[1], grid.hi)
+    return bool(
+        np.array_equal(other.lo, grid.lo)
+        and np.array_equal(other.hi, grid.hi)
+        and np.array_equal(other.nb, grid.nb)
     )
 
 
@@ -303,11 +307,14 @@ def ik_stress_sums(
         fused
         and not force_clipping
         and getattr(sim, "pair_virial_step", -1) == st.step
-        and sim.pair_virial.shape[1] == 27  # (summed by part)
-        and _same_region(grid, getattr(sim, "pair_virial_region", None))
+        and _same_grid(grid, sim)
     )
-    if fused:
-        # the integrator's force pass of this step summed the virial already
+    if fused and grid.n_bins > 1:
+        # the integrator's force pass of this step summed the bins already
+        out[:, 1:4] = sim.pair_virial_bins
+        if not random:
+            out[:, PART_RANDOM] = 0.0
+    elif fused:
         out[0, 1:4] = sim.pair_virial.sum(axis=0).reshape(3, 3, 3)
         if not random:
             out[0, PART_RANDOM] = 0.0
@@ -452,7 +459,7 @@ class StressSampler:
         self.random_virial = bool(random_virial)
         self.fused_virial = bool(fused_virial)
         self._fused = False
-        self.pair_virial_region: tuple[np.ndarray, np.ndarray] | None = None
+        self.pair_virial_grid: BinGrid | None = None
         self.region = region
         self.bins = bins
         self.period = int(period)
@@ -469,18 +476,15 @@ class StressSampler:
         """Build the bin grid for the simulation's box."""
         self.grid = BinGrid(sim.L, sim.state.dim, self.region, self.bins)
         self._sum = np.zeros((self.grid.n_bins, N_PARTS, 3, 3))
-        # one bin: the engine sums its virial in the force pass (the whole box
-        # or, weighted by segment fractions, a region such as the core)
-        self._fused = self.fused_virial and self.grid.n_bins == 1
-        self.pair_virial_region = (
-            None if self.grid.exact_box else (self.grid.lo.copy(), self.grid.hi.copy())
-        )
+        # the engine sums the virial in its force pass: the whole box, or with
+        # segment fractions a region such as the core, or its bins
+        self._fused = self.fused_virial
+        self.pair_virial_grid = self.grid
 
     def wants_pair_virial(self, step: int) -> bool:
         """Whether the engine should sum the pair virial in the force pass of
-        ``step``: on this sampler's steps, when it samples one bin (the whole
-        box, or the region ``pair_virial_region``); then no second pass over
-        the pairs is needed."""
+        ``step`` (over ``pair_virial_grid``): on this sampler's steps; then
+        no second pass over the pairs is needed."""
         return self._fused and step >= self.start and step % self.period == 0
 
     def __call__(self, sim) -> None:

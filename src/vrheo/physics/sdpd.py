@@ -30,14 +30,16 @@ import math
 from numba import njit, prange
 
 from ..geometry.segments import (
+    deposit_segment,
     region_fraction,
     row_deep_in_region,
     row_far_from_region,
+    segment_misses_region,
 )
 from ..neighbors.verlet import minimum_image
 from ..smoothing.lucy import lucy_w_clipped
 from .eos import tait_pressure
-from .sdpd_pair import pair_row, pair_separation, sdpd_pair
+from .sdpd_pair import pair_force_parts, pair_row, pair_separation, sdpd_pair
 
 
 @njit(parallel=True, cache=True)
@@ -117,7 +119,7 @@ def compute_density(
 @njit(inline="always", cache=True)
 def _force_row(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-    le_offset, le_dv, pp, force, want_virial, virial, lo, hi,
+    le_offset, le_dv, pp, force, want_virial, virial, lo, hi, width, nb, bins,
 ):  # fmt: skip
     """Row ``i`` of ``compute_sdpd_forces``: the pairs listed with ``i``, each
     added to ``i`` and subtracted from ``j`` (f_ji = -f_ij); ``dim`` a literal
@@ -126,14 +128,16 @@ def _force_row(
     h2 = pp.h2
     # by part: the whole box (1), or the region [lo, hi) (3) for the rows
     # whose pairs can reach it, each pair weighted by its segment fraction
-    # (rows deep inside it: every fraction is 1, none is computed)
-    near = want_virial == 3 and not row_far_from_region(
+    # (rows deep inside it: every fraction is 1, none is computed), or the
+    # bins of a grid over [lo, hi) (4), deposited into this block's ``bins``
+    near = (want_virial == 3 or want_virial == 4) and not row_far_from_region(
         pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, math.sqrt(h2)
     )
     clip = near and not row_deep_in_region(
         pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, dim, math.sqrt(h2)
     )
-    by_part = want_virial == 1 or near
+    by_part = want_virial == 1 or (want_virial == 3 and near)
+    binned = want_virial == 4 and near
     fx = 0.0
     fy = 0.0
     fz = 0.0
@@ -181,6 +185,17 @@ def _force_row(
                 t6 += gz * dx
                 t7 += gz * dy
                 t8 += gz * dz
+        elif binned:
+            # the grid's bins: the separate pass's deposition (segment
+            # fractions per bin, periodic and Lees-Edwards images)
+            if not segment_misses_region(
+                row.x, row.y, row.z, dx, dy, dz, L, dim, lo, hi
+            ):
+                F = pair_force_parts(f, dx, dy, dz, pp.a)
+                deposit_segment(
+                    row.x, row.y, row.z, dx, dy, dz, L, dim, le_offset, lo,
+                    width, nb, False, F, 0, 3, bins,
+                )  # fmt: skip
         elif by_part:
             # fused virial (no second pass over the pairs); the pair is
             # visited once, its w f_ij (x) r_ij goes to row i (w = 1 for the
@@ -258,7 +273,7 @@ def _force_row(
 def compute_sdpd_forces(
     pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
-    le_dv, pp, force, want_virial, virial, lo, hi,
+    le_dv, pp, force, want_virial, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
     """SDPD pair forces on every mobile particle (each pair once, both ends).
 
@@ -286,18 +301,24 @@ def compute_sdpd_forces(
             already in registers), 3 by part for the region ``[lo, hi)``
             ((3,) corners), each pair weighted by the fraction of its
             segment inside (docs/theory.md section 7; the numbers of
-            ``measure.ik_kernels.one_bin_pair_virial_rows``).
+            ``measure.ik_kernels.one_bin_pair_virial_rows``), 4 by part and
+            bin of the grid of ``nb`` (3,) int64 bins of edges ``width``
+            from ``lo`` (``hi = lo + nb width``) into ``bin_buf`` (the
+            numbers of ``measure.ik_kernels.bin_ik_stress``).
         virial: output when ``want_virial`` (zeroed by the caller): (N, 27)
             by part (modes 1 and 3; in mode 3 the rows far from the region
             are left untouched and every term carries its segment fraction),
             ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``
             with p = 0, 1, 2 the conservative, dissipative and random parts,
-            or (N, 9) the total ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``;
-            each pair
-            once, in the row of its lower index ``i`` (wall-wall pairs left
-            out): the rows sum to the whole-box ``sum_{i<j} f_ij (x) r_ij``
+            or (N, 9) the total ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``
+            (mode 2); each pair once, in the row of its lower index ``i``
+            (wall-wall pairs left out): the rows sum to the whole-box ``sum_{i<j} f_ij (x) r_ij``
             of docs/theory.md section 7 that ``measure.stress`` computes in a
             separate pass [force length].
+        bin_buf: (n_blocks, n_bins, 3, 3, 3) output in mode 4 (zeroed by
+            the caller): block ``b`` adds the conservative, dissipative and
+            random virial of its rows' pairs to ``bin_buf[b]``; the caller
+            sums the blocks in order (deterministic on any thread count).
     """
     n = pos.shape[0]
     private = scatter_f.shape[0] > 0
@@ -307,19 +328,20 @@ def compute_sdpd_forces(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
+            bins = bin_buf[b] if want_virial == 4 else bin_buf[0]
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _force_row(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
                         start, idx, L, le_offset, le_dv, pp, acc, want_virial,
-                        virial, lo, hi,
+                        virial, lo, hi, width, nb, bins,
                     )  # fmt: skip
                 else:
                     _force_row(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
                         start, idx, L, le_offset, le_dv, pp, acc, want_virial,
-                        virial, lo, hi,
+                        virial, lo, hi, width, nb, bins,
                     )  # fmt: skip
     if private:
         _add_chunks(scatter_f.reshape(scatter_f.shape[0], 3 * n), force.reshape(3 * n))

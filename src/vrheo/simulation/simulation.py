@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -134,14 +134,19 @@ class Simulation:
         # an operation asks for it (``wants_pair_virial(step)``): (N, 27) by
         # part, or (N, 9) the total when no asking operation needs the parts
         # (its ``pair_virial_parts`` is False, e.g. Green-Kubo)
-        # (an operation's ``pair_virial_region`` (lo, hi): by part over that
-        # region, ``pair_virial_region`` then names it; None: the whole box)
+        # (an operation's ``pair_virial_grid``, a ``measure.stress.BinGrid``:
+        # by part over that region or its bins; None or the whole box as one
+        # bin: the whole box); ``pair_virial_mode`` and ``pair_virial_grid``
+        # say what the pass of ``pair_virial_step`` summed
         self.pair_virial: np.ndarray | None = None
+        self.pair_virial_bins: np.ndarray | None = None
         self.pair_virial_step = -1
-        self.pair_virial_region: tuple[np.ndarray, np.ndarray] | None = None
+        self.pair_virial_mode = 0
+        self.pair_virial_grid: Any = None
         self._virial_buffers: dict[int, np.ndarray] = {}
+        self._bin_buffer = np.zeros((1, 1, 3, 3, 3))
+        self._no_bins = np.zeros((1, 1, 3, 3, 3))
         self._no_virial = np.zeros((1, 27))
-        self._no_region = np.zeros(3)
 
     # -- set-up ----------------------------------------------------------------
     def add(self, op: object, trigger: Trigger | None = None) -> None:
@@ -285,16 +290,24 @@ class Simulation:
         self._update_neighbors()  # may re-sort the state: read arrays after it
         self.compute_density()
         v = st.vel_pred if predictor else st.vel
-        mode, region = self._virial_request(st.step) if predictor else (0, None)
-        want = mode > 0
-        if want:
-            cols = 27 if mode == 1 else 9
+        mode, grid = self._virial_request(st.step) if predictor else (0, None)
+        lo, hi, width, nb = _grid_arrays(grid)
+        virial, bins = self._no_virial, self._no_bins
+        if mode in (1, 2, 3):
+            cols = 9 if mode == 2 else 27
             buf = self._virial_buffers.get(cols)
             if buf is None or buf.shape[0] != st.n:
                 buf = self._virial_buffers[cols] = np.zeros((st.n, cols))
             else:
                 buf[:] = 0.0
-            self.pair_virial = buf
+            self.pair_virial = virial = buf
+        elif mode == 4 and grid is not None:
+            shape = (nl.block_arrays[2].shape[0] - 1, grid.n_bins, 3, 3, 3)
+            if self._bin_buffer.shape != shape:
+                self._bin_buffer = np.zeros(shape)
+            else:
+                self._bin_buffer[:] = 0.0
+            bins = self._bin_buffer
         compute_sdpd_forces(
             st.pos,
             v,
@@ -315,35 +328,42 @@ class Simulation:
             self.pair_params(),
             st.force,
             mode,
-            self.pair_virial if want else self._no_virial,
-            *(region or (self._no_region, self._no_region)),
+            virial,
+            lo,
+            hi,
+            width,
+            nb,
+            bins,
         )
-        self.pair_virial_step = st.step if want else -1
-        self.pair_virial_region = region
+        if mode == 4:
+            self.pair_virial_bins = bins.sum(axis=0)  # the blocks in order
+        self.pair_virial_step = st.step if mode else -1
+        self.pair_virial_mode = mode
+        self.pair_virial_grid = grid
         for op in self.force_operations:
             op.add_forces(self)
         self._forces_valid = True
 
-    def _virial_request(
-        self, step: int
-    ) -> tuple[int, tuple[np.ndarray, np.ndarray] | None]:
+    def _virial_request(self, step: int) -> tuple[int, Any]:
         """The fused virial ``step``'s force pass sums (only the step's
-        predictor pass asks: the forces the stress samples), and its region:
-        0 none; the whole box (region None) 1 by part (conservative,
-        dissipative, random), 2 the total only; 3 by part over the region of
-        the first asking operation. A whole-box request wins; an operation
-        not served makes a pass of its own."""
+        predictor pass asks: the forces the stress samples), and its grid:
+        0 none; the whole box (grid None) 1 by part (conservative,
+        dissipative, random), 2 the total only; the grid of the first asking
+        operation, 3 one bin (a region) by part, 4 several bins by part. A
+        whole-box request wins; an operation not served makes a pass of its
+        own."""
         asks = [
             op
             for op in self.operations
             if hasattr(op, "wants_pair_virial") and op.wants_pair_virial(step)
         ]
-        box = [op for op in asks if getattr(op, "pair_virial_region", None) is None]
+        box = [op for op in asks if _whole_box(getattr(op, "pair_virial_grid", None))]
         if box:
             return (1 if any(getattr(op, "pair_virial_parts", True) for op in box)
                     else 2), None  # fmt: skip
         if asks:
-            return 3, asks[0].pair_virial_region
+            grid = getattr(asks[0], "pair_virial_grid")  # noqa: B009 (optional)
+            return (3 if grid.n_bins == 1 else 4), grid
         return 0, None
 
     # -- the loop --------------------------------------------------------------
@@ -446,7 +466,6 @@ class Simulation:
         self.nlist.n_builds = int(sc[7])
         self._forces_valid = bool(int(data["forces_valid"]))
         self.pair_virial_step = -1
-        self.pair_virial_region = None
 
     def _advance_box(self, dt: float) -> None:
         """Hook for deforming/sliding boxes (Lees-Edwards); nothing by default."""
@@ -455,6 +474,24 @@ class Simulation:
         """Mark forces stale (call after editing positions by hand)."""
         self._forces_valid = False
         self.pair_virial_step = -1
+
+
+def _whole_box(grid: Any) -> bool:
+    """A fused-virial grid that is the whole box (None, or one exact bin)."""
+    return grid is None or bool(grid.exact_box)
+
+
+_NO_GRID = (np.zeros(3), np.zeros(3), np.zeros(3), np.ones(3, dtype=np.int64))
+
+
+def _grid_arrays(grid: Any) -> tuple[np.ndarray, ...]:
+    """``(lo, hi, width, nb)`` of a fused-virial grid for the force kernel
+    (``hi = lo + nb width``, as the separate binned pass computes it)."""
+    if grid is None:
+        return _NO_GRID
+    nb = np.asarray(grid.nb, dtype=np.int64)
+    hi = grid.hi if grid.n_bins == 1 else grid.lo + nb * grid.width
+    return grid.lo, np.asarray(hi, dtype=np.float64), grid.width, nb
 
 
 def _check_system(state: State, fluid: SDPDFluid, seed: int) -> None:
