@@ -36,6 +36,8 @@ BC, LE = "bc_3d.toml", "shear_lees_edwards_3d.toml"
 #: a particle's density below 0.5 within 89 steps; at 1 it runs, 3000 steps
 #: for its halved signal. The run lengths split the ~2 hours of the four
 #: points evenly over two workers.
+#: seeds of the Lees-Edwards reference (its mean)
+LE_SEEDS = (1, 2, 3)
 EXTENSIONS = (
     ("planar", "planar_extension", "eta_E", 4.0, 1.0, 3000),
     ("uniaxial", "uniaxial_extension", "eta_U", 3.0, 2.0, 2200),
@@ -43,7 +45,7 @@ EXTENSIONS = (
 
 
 def _points(quick: bool) -> dict[str, dict[str, Any]]:
-    """The four runs: BC shear, planar, uniaxial, and the LE reference."""
+    """The runs: BC shear, planar, uniaxial, and the LE reference's seeds."""
     points = {"shear_bc": base_config(BC)}
     for name, preset, _, _, rate, steps in EXTENSIONS:
         flow = {"preset": preset, "epsilon_dot": rate, "N_u": 1}
@@ -53,14 +55,27 @@ def _points(quick: bool) -> dict[str, dict[str, Any]]:
             "measurement.profile_axis": "x",
         }
         points[f"{name}_bc"] = with_keys(base_config(BC), keys)
-    points["shear_le"] = base_config(LE)
+    for seed in LE_SEEDS:
+        points[_le_name(seed)] = with_keys(base_config(LE), {"run.seed": seed})
     if quick:  # the CI set-up of the 3D imposition: 8000 particles
         tiny = {"run.steps": 40, "measurement.equilibration": 10}
         bc_box = {"geometry.l": 1.6, "geometry.l_bc": 0.8, "geometry.l_0": 0.4}
         for name in points:
-            box = {} if name == "shear_le" else bc_box
+            box = {} if name.startswith("shear_le") else bc_box
             points[name] = with_keys(points[name], tiny | box)
     return points
+
+
+def _le_name(seed: int) -> str:
+    return "shear_le" if seed == 1 else f"shear_le_s{seed}"
+
+
+def _le_mean(res: dict[str, Any], key: str) -> tuple[float, float]:
+    """The Lees-Edwards reference: the mean over its seeds, its error from
+    the runs' own errors."""
+    vals = [value(res[_le_name(s)], key) for s in LE_SEEDS]
+    mean = sum(v for v, _ in vals) / len(vals)
+    return mean, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
 
 
 def _zero(x: tuple[float, float | None]) -> str:
@@ -75,20 +90,21 @@ def _zero(x: tuple[float, float | None]) -> str:
 def run_3d(quick: bool, out: Path, workers: int) -> ItemResult:
     """The four 3D runs; eta_s, N1, N2 and the two Trouton ratios."""
     res = run_points(_points(quick), out, workers)
-    eta_le = value(res["shear_le"], "eta_s")
+    eta_le = _le_mean(res, "eta_s")
     eta_bc = value(res["shear_bc"], "eta_s")
     rows = [
         Row(
             "3D shear: eta_s",
             "the fluid's own eta_s (Lees-Edwards)",
             *eta_bc,
-            f"Lees-Edwards {eta_le[0]:.4g} +- {eta_le[1] or 0:.2g}: "
-            + against_reference(eta_bc, eta_le),
+            f"Lees-Edwards {eta_le[0]:.4g} +- {eta_le[1] or 0:.2g} "
+            f"({len(LE_SEEDS)} seeds): " + against_reference(eta_bc, eta_le),
         )
     ]
     data: dict[str, Any] = {"eta_s": {"bc": eta_bc, "le": eta_le}}
+    data["eta_s_le_seeds"] = [value(res[_le_name(s)], "eta_s") for s in LE_SEEDS]
     for key in ("N1", "N2"):
-        bc, le = value(res["shear_bc"], key), value(res["shear_le"], key)
+        bc, le = value(res["shear_bc"], key), _le_mean(res, key)
         data[key] = {"bc": bc, "le": le}
         note = f"{_zero(bc)}; Lees-Edwards {le[0]:.3g} +- {le[1] or 0:.2g}"
         note += f" ({_zero(le)})"
