@@ -16,11 +16,11 @@ repeated and the fastest repetition kept (the machine is shared):
   sampling every ``k`` steps is ``t_sample / (k t_step)``;
 * ``end_to_end_<case>_every_<k>``: seconds per step with the sampler attached
   (noisier on a shared machine; for reference);
-* ``force_pass`` / ``force_pass_with_fused_virial`` /
-  ``force_pass_with_fused_core_virial``: seconds per force pass
-  (``compute_forces``) without and with the whole-box (core) virial summed
-  in it, interleaved on the same state; the excess is added to the
-  ``box_fused`` (``core_fused``) sampler call in the relative cost.
+* ``force_pass`` / ``force_pass_with_fused_{box,core,slabs20}_virial``:
+  seconds per force pass (``compute_forces``) without and with the virial of
+  the whole box, the core or the 20 slabs summed in it, interleaved on the
+  same state; the excess is added to the ``*_fused`` sampler call in the
+  relative cost.
 
 Cases: ``core`` (one bin = the central half of each edge, in a pass of its
 own), ``core_fused`` (the same, summed inside the integrator's force pass
@@ -61,12 +61,12 @@ def make_sim(edge: float, seed: int = 1) -> vr.Simulation:
 
 class _WantsVirial:
     """An operation that only asks the engine for the fused virial (of the
-    whole box, or of ``region`` = (lo, hi))."""
+    whole box, or over a sampler's ``BinGrid``)."""
 
     period = 1
 
-    def __init__(self, region=None) -> None:
-        self.pair_virial_region = region
+    def __init__(self, grid=None) -> None:
+        self.pair_virial_grid = grid
 
     def wants_pair_virial(self, step: int) -> bool:
         return True
@@ -122,8 +122,10 @@ def main() -> None:
         "box_fused": None,
         "core_fused": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
         "slabs20": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
+        "slabs20_fused": ((0.25 * edge, 0.25 * edge), (0.75 * edge, 0.75 * edge)),
     }
-    bins = {"core": 1, "box": 1, "box_fused": 1, "core_fused": 1, "slabs20": (1, 20)}
+    bins = {"core": 1, "box": 1, "box_fused": 1, "core_fused": 1}
+    bins |= {"slabs20": (1, 20), "slabs20_fused": (1, 20)}
     # the same without the random virial (StressSampler(random_virial=False):
     # zero-mean part left out, pair random numbers skipped)
     for name in list(regions):
@@ -133,7 +135,7 @@ def main() -> None:
     # "box", "core": a pass of their own; "box_fused", "core_fused": the
     # virial summed inside the integrator's force pass (the default for one
     # bin), the core's weighted by segment fractions
-    fused = {name: name.startswith(("box_fused", "core_fused")) for name in regions}
+    fused = {name: "fused" in name for name in regions}
 
     def sampler(name: str, every: int) -> StressSampler:
         return StressSampler(
@@ -157,14 +159,17 @@ def main() -> None:
     # the force pass with and without the fused virial, interleaved on the
     # same state (a difference of two noisy step timings is too noisy)
     t_plain, t_fused = force_pass_times(sim, args.steps, args.repeats, _WantsVirial())
-    probe = sampler("core_fused", 1)
-    probe.attach(sim)
-    t_plain2, t_core = force_pass_times(
-        sim, args.steps, args.repeats, _WantsVirial(probe.pair_virial_region)
-    )
-    results["force_pass"] = min(t_plain, t_plain2)
-    results["force_pass_with_fused_virial"] = t_fused
-    results["force_pass_with_fused_core_virial"] = t_core
+    fused_pass = {"box": t_fused}
+    for case in ("core", "slabs20"):
+        probe = sampler(case + "_fused", 1)
+        probe.attach(sim)
+        t_p, fused_pass[case] = force_pass_times(
+            sim, args.steps, args.repeats, _WantsVirial(probe.grid)
+        )
+        t_plain = min(t_plain, t_p)
+    results["force_pass"] = t_plain
+    for case, t in fused_pass.items():
+        results[f"force_pass_with_fused_{case}_virial"] = t
     for name in regions:
         s = sampler(name, 1)
         if fused[name]:
@@ -189,13 +194,9 @@ def main() -> None:
     t_step2 = time_per_step(sim, args.steps, args.repeats)  # drift check
     results["step_after"] = t_step2
     t_ref = min(t_step, t_step2)
-    t_plain = results["force_pass"]
-    extra = {
-        "box": max(t_fused - t_plain, 0.0),
-        "core": max(t_core - t_plain, 0.0),
-    }
-    results["fused_virial_in_force_pass"] = extra["box"]
-    results["fused_core_virial_in_force_pass"] = extra["core"]
+    extra = {case: max(t - t_plain, 0.0) for case, t in fused_pass.items()}
+    for case, t in extra.items():
+        results[f"fused_{case}_virial_in_force_pass"] = t
     rel = {}
     for name in regions:
         for every in (1, 10):
@@ -209,7 +210,7 @@ def main() -> None:
         "core_fused_every_10": 0.05,
         "box_fused_every_1": 0.145,
         "box_fused_every_10": 0.05,
-        "slabs20_every_1": 0.30,
+        "slabs20_fused_every_1": 0.30,
     }
     out = {
         "benchmark": "bench_stress",
