@@ -78,6 +78,17 @@ def _le_mean(res: dict[str, Any], key: str) -> tuple[float, float]:
     return mean, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
 
 
+def _core_rate(r: dict[str, Any], name: str) -> float:
+    """The extension rate of the core's fitted gradient: (L_xx - L_yy)/2 in
+    planar extension, L_xx in uniaxial (NaN for a failed point)."""
+    if "failed" in r:
+        return math.nan
+    lxx = float(r["L_xx_measured"]["value"])
+    if name == "planar":
+        return 0.5 * (lxx - float(r["L_yy_measured"]["value"]))
+    return lxx
+
+
 def _zero(x: tuple[float, float | None]) -> str:
     """A quantity that vanishes for a Newtonian fluid: its z against 0."""
     if not math.isfinite(x[0]):
@@ -110,8 +121,9 @@ def run_3d(quick: bool, out: Path, workers: int) -> ItemResult:
         note += f" ({_zero(le)})"
         rows.append(Row(f"3D shear: {key}", "0 (Newtonian)", *bc, note))
     ratios = [ratio_with_error(eta_bc, eta_le)]
-    for name, _, key, newtonian, _, _ in EXTENSIONS:
-        tr = ratio_with_error(value(res[f"{name}_bc"], key), eta_le)
+    for name, _, key, newtonian, rate, _ in EXTENSIONS:
+        r = res[f"{name}_bc"]
+        tr = ratio_with_error(value(r, key), eta_le)
         data[f"trouton_{name}"] = tr
         ratios.append((tr[0] / newtonian, tr[1] / newtonian))
         rows.append(
@@ -122,9 +134,22 @@ def run_3d(quick: bool, out: Path, workers: int) -> ItemResult:
                 against_reference(tr, (newtonian, 0.0)),
             )
         )
+        # the same with the rate the core measured (its fitted gradient)
+        core = _core_rate(r, name)
+        tm = (tr[0] * rate / core, tr[1] * rate / core)
+        data[f"trouton_{name}_measured_rate"] = tm
+        rows.append(
+            Row(
+                f"3D {name} extension: the same with the core's measured rate",
+                f"{newtonian:g} (Newtonian)",
+                *tm,
+                f"core rate {core:.4g} for {rate:g} imposed: "
+                + against_reference(tm, (newtonian, 0.0)),
+            )
+        )
     panels = [
         {
-            "title": "3D through the boundary condition, over the Newtonian value",
+            "title": "3D, boundary condition over the Newtonian value",
             "xlabel": "flow (1 shear, 2 planar, 3 uniaxial)",
             "ylabel": "eta_s / eta_s(LE), Trouton / 4, Trouton / 3",
             "series": [
