@@ -130,14 +130,14 @@ class Simulation:
         w0, f0 = fluid.kernel_prefactors()
         self._w0, self._f0 = w0, f0
         self._forces_valid = False
-        # whole-box pair virial fused into the force pass, on the steps where
-        # an operation asks for it (``wants_pair_virial(step)``): (N, 27) by
-        # part, or (N, 9) the total when no asking operation needs the parts
-        # (its ``pair_virial_parts`` is False, e.g. Green-Kubo)
-        # (an operation's ``pair_virial_grid``, a ``measure.stress.BinGrid``:
-        # by part over that region or its bins; None or the whole box as one
-        # bin: the whole box); ``pair_virial_mode`` and ``pair_virial_grid``
-        # say what the pass of ``pair_virial_step`` summed
+        # the pair virial summed in the force pass on the steps where an
+        # operation asks for it (``wants_pair_virial(step)``), over its
+        # ``pair_virial_grid`` (a ``measure.stress.BinGrid``; None or one exact
+        # bin: the whole box): per row (N, 27) by part, or (N, 9) the total
+        # when no asking operation needs the parts (``pair_virial_parts``
+        # False: Green-Kubo); per bin for a grid of several bins.
+        # ``pair_virial_mode`` and ``pair_virial_grid`` say what the pass of
+        # ``pair_virial_step`` summed (``_virial_request``)
         self.pair_virial: np.ndarray | None = None
         self.pair_virial_bins: np.ndarray | None = None
         self.pair_virial_step = -1
@@ -362,7 +362,7 @@ class Simulation:
             return (1 if any(getattr(op, "pair_virial_parts", True) for op in box)
                     else 2), None  # fmt: skip
         if asks:
-            grid = getattr(asks[0], "pair_virial_grid")  # noqa: B009 (optional)
+            grid = cast(Any, asks[0]).pair_virial_grid
             return (3 if grid.n_bins == 1 else 4), grid
         return 0, None
 
