@@ -331,10 +331,25 @@ def compute_sdpd_forces(
             bins = bin_buf[b] if want_virial == 4 else bin_buf[0]
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
-                if dim == 2:
+                # the steps without a virial run a copy of the row with the
+                # literal mode 0, so the compiler drops the virial code from
+                # the hot loop (as ``dim`` selects its own loop)
+                if dim == 2 and want_virial == 0:
+                    _force_row(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, idx, L, le_offset, le_dv, pp, acc, 0,
+                        virial, lo, hi, width, nb, bins,
+                    )  # fmt: skip
+                elif dim == 2:
                     _force_row(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
                         start, idx, L, le_offset, le_dv, pp, acc, want_virial,
+                        virial, lo, hi, width, nb, bins,
+                    )  # fmt: skip
+                elif want_virial == 0:
+                    _force_row(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, idx, L, le_offset, le_dv, pp, acc, 0,
                         virial, lo, hi, width, nb, bins,
                     )  # fmt: skip
                 else:
