@@ -277,6 +277,13 @@ def ratio_with_error(
     return r, abs(r) * math.hypot((a[1] or 0.0) / a[0], (b[1] or 0.0) / b[0])
 
 
+def seed_mean(vals: Sequence[tuple[float, float | None]]) -> tuple[float, float]:
+    """Mean over seeds of ``(value, error)`` estimates, the errors combined
+    as independent (NaN when one is missing)."""
+    m = sum(v for v, _ in vals) / len(vals)
+    return m, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
+
+
 def against_reference(
     a: tuple[float, float | None], b: tuple[float, float | None]
 ) -> str:

@@ -29,6 +29,7 @@ from .core import (
     mean_sem,
     point_series,
     run_points,
+    seed_mean,
     value,
     with_keys,
 )
@@ -241,12 +242,6 @@ def _profile_panel(prof: list[dict]) -> dict[str, Any]:
     }
 
 
-def _seed_mean(vals: list[tuple[float, float | None]]) -> tuple[float, float]:
-    """Mean over seeds of values with errors, the errors combined."""
-    m = sum(v for v, _ in vals) / len(vals)
-    return m, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
-
-
 def _z4(v: tuple[float, float]) -> float:
     return (v[0] - 4 * OWN_ETA[0]) / math.hypot(v[1], 4 * OWN_ETA[1])
 
@@ -313,9 +308,9 @@ def run_stagnation(quick: bool, out: Path, workers: int) -> ItemResult:
     core: dict[str, tuple[float, float]] = {}
     for name in places:
         runs = [res[f"{name}_s{s}"] for s in seeds]
-        vals[name] = _seed_mean([value(r, "trouton_input") for r in runs])
+        vals[name] = seed_mean([value(r, "trouton_input") for r in runs])
         k = [core_rate_ratio(r) for r in runs]
-        core[name] = _seed_mean(
+        core[name] = seed_mean(
             [
                 (t / q, (e or math.nan) / q)
                 for (t, e), q in zip(

@@ -20,6 +20,7 @@ from .core import (
     base_config,
     ratio_with_error,
     run_points,
+    seed_mean,
     value,
     with_keys,
 )
@@ -59,9 +60,7 @@ def shear_points(
                 value(res[f"{name}_{method}_s{s}"], "eta_s_over_eta")
                 for s in range(1, seeds + 1)
             ]
-            mean = sum(v for v, _ in vals) / len(vals)
-            err = math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
-            table[name][method] = (mean, err)
+            table[name][method] = seed_mean(vals)
     return table
 
 

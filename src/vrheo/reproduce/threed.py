@@ -26,6 +26,7 @@ from .core import (
     base_config,
     ratio_with_error,
     run_points,
+    seed_mean,
     value,
     with_keys,
 )
@@ -73,9 +74,7 @@ def _le_name(seed: int) -> str:
 def _le_mean(res: dict[str, Any], key: str) -> tuple[float, float]:
     """The Lees-Edwards reference: the mean over its seeds, its error from
     the runs' own errors."""
-    vals = [value(res[_le_name(s)], key) for s in LE_SEEDS]
-    mean = sum(v for v, _ in vals) / len(vals)
-    return mean, math.sqrt(sum((e or math.nan) ** 2 for _, e in vals)) / len(vals)
+    return seed_mean([value(res[_le_name(s)], key) for s in LE_SEEDS])
 
 
 def _core_rate(r: dict[str, Any], name: str) -> float:
