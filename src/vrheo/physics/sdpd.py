@@ -123,7 +123,18 @@ def _force_row(
 ):  # fmt: skip
     """Row ``i`` of ``compute_sdpd_forces``: the pairs listed with ``i``, each
     added to ``i`` and subtracted from ``j`` (f_ji = -f_ij); ``dim`` a literal
-    2 or 3 (so each dimension compiles to its own loop)."""
+    2 or 3 (so each dimension compiles to its own loop).
+
+    The virial layouts (``want_virial``): by part (modes 1 and 3)
+    ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]`` with p = 0, 1, 2
+    the conservative, dissipative and random parts (in mode 3 the rows far
+    from the region are left untouched and every term carries its segment
+    fraction: the numbers of ``measure.ik_kernels.one_bin_pair_virial_rows``);
+    the total (mode 2) ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``; by bin
+    (mode 4) ``bins[bin, p, al, be]`` of this row's block (the numbers of
+    ``measure.ik_kernels.bin_ik_stress``). The rows of modes 1 and 2 sum to
+    the whole-box ``sum_{i<j} f_ij (x) r_ij`` that ``measure.stress``
+    computes in a separate pass."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     # by part: the whole box (1), or the region [lo, hi) (3) for the rows
@@ -296,29 +307,14 @@ def compute_sdpd_forces(
             of F, a, b (docs/theory.md section 4.2), the noise amplitudes
             sqrt(2 kT (a+b)/dt), sqrt(2 kT a/dt), step key, noise kind.
         force: (N,3) output [force].
-        want_virial: also accumulate the pair virial of this force pass: 0
-            no, 1 by part, 2 the total only (cheaper: the pair force is
-            already in registers), 3 by part for the region ``[lo, hi)``
-            ((3,) corners), each pair weighted by the fraction of its
-            segment inside (docs/theory.md section 7; the numbers of
-            ``measure.ik_kernels.one_bin_pair_virial_rows``), 4 by part and
-            bin of the grid of ``nb`` (3,) int64 bins of edges ``width``
-            from ``lo`` (``hi = lo + nb width``) into ``bin_buf`` (the
-            numbers of ``measure.ik_kernels.bin_ik_stress``).
-        virial: output when ``want_virial`` (zeroed by the caller): (N, 27)
-            by part (modes 1 and 3; in mode 3 the rows far from the region
-            are left untouched and every term carries its segment fraction),
-            ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``
-            with p = 0, 1, 2 the conservative, dissipative and random parts,
-            or (N, 9) the total ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``
-            (mode 2); each pair once, in the row of its lower index ``i``
-            (wall-wall pairs left out): the rows sum to the whole-box ``sum_{i<j} f_ij (x) r_ij``
-            of docs/theory.md section 7 that ``measure.stress`` computes in a
-            separate pass [force length].
-        bin_buf: (n_blocks, n_bins, 3, 3, 3) output in mode 4 (zeroed by
-            the caller): block ``b`` adds the conservative, dissipative and
-            random virial of its rows' pairs to ``bin_buf[b]``; the caller
-            sums the blocks in order (deterministic on any thread count).
+        want_virial, virial, lo, hi, width, nb, bin_buf: the pair virial
+            (docs/theory.md section 7; zeroed by the caller), each pair once in
+            the row of its lower index, wall-wall pairs left out: 0 none; 1 by
+            part, ``virial`` (N, 27); 2 the total only, (N, 9); 3 by part for
+            the region ``[lo, hi)``, each pair weighted by its segment fraction;
+            4 by part and bin of the grid of ``nb`` bins of edges ``width`` from
+            ``lo`` into ``bin_buf`` (n_blocks, n_bins, 3, 3, 3), one slice per
+            block, summed by the caller in block order (``_force_row``) [F L].
     """
     n = pos.shape[0]
     private = scatter_f.shape[0] > 0
