@@ -10,7 +10,7 @@ import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "vrheo"
-LONG_KERNELS = {"_force_row", "_one_bin_row", "bin_ik_stress"}
+LONG_KERNELS = {"_row_by_part", "_one_bin_row", "bin_ik_stress"}
 
 
 def _functions():

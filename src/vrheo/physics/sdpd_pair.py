@@ -308,3 +308,19 @@ def pair_force_parts(f, dx, dy, dz, a):
         fRy += f.nRy
         fRz += f.nRz
     return (f.s_C * dx, f.s_C * dy, f.s_C * dz, fDx, fDy, fDz, fRx, fRy, fRz)
+
+
+@njit(inline="always", cache=True)
+def pair_force_total(f, dx, dy, dz, use_perp):
+    """The pair force ``f_ij = f^C + f^D + f^R`` of a ``PairForce`` ``f`` at
+    ``r_ij = (dx, dy, dz)``; ``use_perp``: ``PairParams.a > 0`` (the
+    non-central vectors are added). Returns ``(fx, fy, fz)`` [force]."""
+    s = f.s_C + f.s_D + f.s_R
+    gx = s * dx
+    gy = s * dy
+    gz = s * dz
+    if use_perp:
+        gx += f.nDx + f.nRx
+        gy += f.nDy + f.nRy
+        gz += f.nDz + f.nRz
+    return gx, gy, gz
