@@ -32,6 +32,10 @@ def test_quick_variant_writes_table_and_figure(name, tmp_path):
     assert all(math.isfinite(r["value"]) for r in doc["rows"])
     assert (out / "figure.png").read_bytes()[:4] == b"\x89PNG"
     assert "| quantity | paper | vrheo | note |" in (out / "table.md").read_text()
+    if name in ("fig4", "fig5", "fig6"):
+        # the core-stress PDFs of the paper's panels, one curve per point
+        pdfs = [p for p in doc["panels"] if p["ylabel"] == "PDF"]
+        assert pdfs and all(len(p["series"]) >= 2 for p in pdfs)
 
 
 def test_buffer_overhead_definitions():

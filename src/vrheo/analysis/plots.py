@@ -417,8 +417,8 @@ def panels_png(panels: Sequence[dict]) -> bytes:
 
     Each panel: ``title``, ``xlabel``, ``ylabel``, optional ``xlog`` /
     ``ylog``, ``series`` (each ``label``, ``x``, ``y``, optional ``yerr``
-    and ``style``: a matplotlib format such as ``"o-"``) and ``hlines``
-    (``[y, label]`` pairs, drawn dashed).
+    and ``style``: a matplotlib format such as ``"o-"``), ``hlines`` and
+    ``vlines`` (``[y, label]`` and ``[x, label]`` pairs, drawn dashed).
     """
     from matplotlib.ticker import NullFormatter
 
@@ -436,6 +436,8 @@ def panels_png(panels: Sequence[dict]) -> bytes:
                 ax.plot(x, y, style, ms=3, label=s.get("label"))
         for y, label in p.get("hlines", []):
             ax.axhline(y, ls="--", lw=0.8, color="0.4", label=label)
+        for x, label in p.get("vlines", []):
+            ax.axvline(x, ls="--", lw=0.8, color="0.4", label=label)
         if p.get("xlog"):
             ax.set_xscale("log")
             ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded labels

@@ -21,6 +21,7 @@ from .core import (
     ratio_with_error,
     run_points,
     seed_mean,
+    stress_pdf,
     value,
     with_keys,
 )
@@ -62,6 +63,33 @@ def shear_points(
             ]
             table[name][method] = seed_mean(vals)
     return table
+
+
+def _equilibration(quick: bool) -> int:
+    """The step after which a BC point's samples count (its equilibration)."""
+    data = _quick(base_config(BC), False) if quick else base_config(BC)
+    return int(data["measurement"]["equilibration"])
+
+
+def pdf_panel(
+    out: Path, title: str, curves: list[tuple[str, str, float]], quick: bool
+) -> dict[str, Any]:
+    """A panel of core-stress PDFs (paper Figs. 5 and 6): for each ``(label,
+    case, eta_in gamma_dot)`` the density of ``sigma_xy / (eta_in gamma_dot)``
+    over the seed-1 BC point's samples after its equilibration."""
+    start = _equilibration(quick)
+    series = []
+    for label, case, scale in curves:
+        s = stress_pdf(out, f"{case}_bc_s1", "sigma_xy", scale, start)
+        if s is not None:
+            series.append({**s, "label": label})
+    return {
+        "title": title,
+        "xlabel": "sigma_xy / (eta_in gamma_dot)",
+        "ylabel": "PDF",
+        "series": series,
+        "vlines": [[1.0, "input"]],
+    }
 
 
 def _agreement(r: tuple[float, float], failed: dict[str, str], case: str) -> str:
@@ -144,6 +172,12 @@ def run_fig5(quick: bool, out: Path, workers: int) -> ItemResult:
             "series": pb_series,
             "hlines": [[1.0, "input"]],
         },
+        pdf_panel(
+            out,
+            "core stress PDFs, BC (gamma_dot = 1)",
+            [(f"eta_in = {e:g}", f"eta{e:g}", e) for e in etas],
+            quick,
+        ),
     ]
     return ItemResult(rows, panels, {"points": t})
 
@@ -192,7 +226,13 @@ def run_fig6(quick: bool, out: Path, workers: int) -> ItemResult:
             "xlog": True,
             "series": series,
             "hlines": [[1.0, "input"]],
-        }
+        },
+        pdf_panel(
+            out,
+            "core stress PDFs, BC, eta_in = 3",
+            [(f"gamma_dot = {g:g}", f"eta3_g{g:g}", 3.0 * g) for g in rates],
+            quick,
+        ),
     ]
     return ItemResult(rows, panels, {"points": t})
 
