@@ -16,7 +16,8 @@ velocity jump across the y face), ``F_ij = -W'(r)/r`` (Lucy) and
 Units: force; ``r_ij`` [length], ``d`` [1/length^D], ``P`` [stress length^(2D)].
 
 Every pass over the pairs (the integrator's force pass
-``physics.sdpd.compute_sdpd_forces`` with its fused virial, and the stress
+``physics.sdpd.compute_sdpd_forces``, whose virial modes are the kernels of
+``physics.sdpd_virial``, and the stress
 passes of ``vrheo.measure``) evaluates a pair with the same three inline
 steps, so the dynamics and the stress can never disagree:
 
