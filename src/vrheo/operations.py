@@ -83,6 +83,7 @@ class SimulationView(Protocol):
     pair_virial_bins: np.ndarray | None
     pair_virial_mode: int
     pair_virial_grid: Any
+    pair_virial_whole_box: bool
 
     @property
     def step(self) -> int:

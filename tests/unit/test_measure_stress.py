@@ -406,7 +406,7 @@ def test_fused_whole_box_virial_equals_separate_pass(case):
 
 @pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
 def test_total_only_fused_virial_equals_separate_pass(case):
-    """Green-Kubo alone asks for the total virial only ((N, 9), summed from
+    """Green-Kubo alone asks for the total virial only ((n_blocks, 9), from
     the pair force in registers): its whole-box stress equals the stress
     module's own pass, and a sampler that needs the parts still gets them."""
     from vrheo.measure.green_kubo import GreenKuboSampler
@@ -416,7 +416,8 @@ def test_total_only_fused_virial_equals_separate_pass(case):
     gk = GreenKuboSampler(40, start=2, max_lag=8, blocks=2)
     sim.add(gk)
     sim.run(5)
-    assert sim.pair_virial_step == 5 and sim.pair_virial.shape == (sim.state.n, 9)
+    n_blocks = sim.nlist.block_arrays[2].shape[0] - 1
+    assert sim.pair_virial_step == 5 and sim.pair_virial.shape == (n_blocks, 9)
     grid = BinGrid(sim.L, sim.state.dim, None, 1)
     ref = ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0)
     ref = -ref / grid.volume
@@ -426,7 +427,7 @@ def test_total_only_fused_virial_equals_separate_pass(case):
     # a whole-box stress sampler on the same step makes the pass sum by part
     sim.add(StressSampler(None, period=6, streaming=stream, start=6))
     sim.run(1)
-    assert sim.pair_virial.shape == (sim.state.n, 27)
+    assert sim.pair_virial.shape == (n_blocks, 27)
     ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
 
@@ -491,3 +492,41 @@ def test_fused_bins_equal_separate_pass(case, where):
     assert np.abs(apart.mean[:, 1:4]).max() > 1.0
     np.testing.assert_allclose(fused.mean, apart.mean, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(fused.series, apart.series, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
+def test_green_kubo_shares_a_slab_step_of_the_force_pass(case):
+    """Green-Kubo (the whole box's total every step) and a slab sampler on
+    the same step: one force pass sums the slabs and the total, each equal
+    to its own separate pass, and the total bitwise equal to the total-only
+    pass's (same rows, same order)."""
+    from vrheo.measure.green_kubo import GreenKuboSampler
+
+    sim = _case_sim(case)
+    dim = sim.state.dim
+    stream = getattr(sim, "streaming_velocity", None)
+    gk = GreenKuboSampler(40, start=1, max_lag=8, blocks=2)
+    kw = {"period": 3, "streaming": stream, "start": 3}
+    slabs = StressSampler(None, (1, 4, 1)[:dim], **kw)
+    apart = StressSampler(None, (1, 4, 1)[:dim], fused_virial=False, **kw)
+    sim.add(gk)
+    sim.add(slabs)
+    sim.add(apart)
+    sim.run(5)
+    assert sim.pair_virial_mode == 2 and sim.pair_virial_whole_box
+    sim.run(1)  # step 6: the slab step
+    assert sim.pair_virial_mode == 4 and sim.pair_virial_whole_box
+    grid = BinGrid(sim.L, dim, None, 1)
+    ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(slabs.mean, apart.mean, rtol=0, atol=1e-12 * scale)
+    # the same system with Green-Kubo alone: the total of step 6 is bitwise
+    # the grid pass's (same rows, same order)
+    alone = _case_sim(case)
+    gk_alone = GreenKuboSampler(40, start=1, max_lag=8, blocks=2)
+    alone.add(gk_alone)
+    alone.run(6)
+    assert alone.pair_virial_mode == 2
+    assert np.array_equal(alone.pair_virial, sim.pair_virial)
+    assert np.array_equal(gk_alone._sigma, gk._sigma)

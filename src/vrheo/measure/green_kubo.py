@@ -85,27 +85,20 @@ def correlator_add(w, shift, head, count, corr, ncorr, acc, nacc, p, m):
 @njit(cache=True)
 def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
     """Whole-box total stress ``-(sum_i m v v + sum_pairs f (x) r)/V`` (3, 3)
-    from the engine's per-row fused virial of this step, (N, 27) by part
-    (conservative, dissipative, random) or (N, 9) the total; the same numbers
-    as ``ik_stress_sums`` over the box as one bin, summed in one pass without
+    from the engine's fused virial of this step, one row per block of the
+    neighbour list, (n_blocks, 27) by part (conservative, dissipative,
+    random) or (n_blocks, 9) the total; the same numbers as
+    ``ik_stress_sums`` over the box as one bin, summed in one pass without
     Python overhead."""
     for a in range(3):
         for b in range(3):
             out[a, b] = 0.0
-    n = pair_virial.shape[0]
     parts = pair_virial.shape[1] // 9
-    for i in range(n):
-        for a in range(dim):
-            for b in range(dim):
-                k = 3 * a + b
-                if parts == 3:
-                    out[a, b] += (
-                        pair_virial[i, k]
-                        + pair_virial[i, 9 + k]
-                        + pair_virial[i, 18 + k]
-                    )
-                else:
-                    out[a, b] += pair_virial[i, k]
+    for r in range(pair_virial.shape[0]):
+        for k in range(9):
+            for p in range(parts):
+                out[k // 3, k % 3] += pair_virial[r, 9 * p + k]
+    for i in range(vel.shape[0]):
         if frozen[i] == 0:
             for a in range(dim):
                 for b in range(dim):
@@ -276,7 +269,7 @@ class GreenKuboSampler:
         if self.grid is None:
             self.attach(sim)
         assert self.grid is not None
-        if sim.pair_virial_step == st.step and sim.pair_virial_mode in (1, 2):
+        if sim.pair_virial_step == st.step and sim.pair_virial_whole_box:
             # the engine summed this step's virial in its force pass
             sigma = self._sigma
             box_stress_from_virial(

@@ -208,12 +208,14 @@ def compute_sdpd_forces(
         force: (N,3) output [force].
         want_virial, virial, lo, hi, width, nb, bin_buf: the pair virial
             (docs/theory.md section 7; zeroed by the caller), each pair once in
-            the row of its lower index, wall-wall pairs left out: 0 none; 1 by
-            part, ``virial`` (N, 27); 2 the total only, (N, 9); 3 by part for
-            the region ``[lo, hi)``, each pair weighted by its segment fraction;
-            4 by part and bin of the grid of ``nb`` bins of edges ``width`` from
-            ``lo`` into ``bin_buf`` (n_blocks, n_bins, 3, 3, 3), one slice per
-            block, summed by the caller in block order (layouts:
+            the virial row of its block, wall-wall pairs left out: 0 none; 1
+            by part, ``virial`` (n_blocks, 27); 2 the total only, (n_blocks,
+            9); 3 by part for the region ``[lo, hi)``, each pair weighted by
+            its segment fraction, (n_blocks, 27); 4 by part and bin of the grid
+            of ``nb`` bins of edges ``width`` from ``lo`` into ``bin_buf``
+            (n_blocks, n_bins, 3, 3, 3), and the whole box's total into
+            ``virial`` when it is (n_blocks, 9) rather than (n_blocks, 0);
+            the caller sums the blocks in order (layouts:
             ``physics.sdpd_virial``) [force length].
     """
     _FORCE_KERNELS[want_virial](

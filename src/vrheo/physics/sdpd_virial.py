@@ -8,21 +8,26 @@ picks one); each evaluates the pair with the same inline functions as the
 plain force pass (``physics.sdpd_pair``), so forces are bitwise those of
 ``physics.sdpd._forces_plain``.
 
-Modes and layouts (each pair once, in the row of its lower index ``i``;
-wall-wall pairs left out):
+Modes and layouts (each pair once, in the row of its lower index ``i``,
+summed into the virial row of that row's block ``b`` of the list's fixed
+blocks: each block is one thread's, so the sums are bitwise the same on any
+number of threads, and the buffer is (n_blocks, ...) rather than one row a
+particle; wall-wall pairs left out):
 
-- 1, whole box, by part: ``virial[i, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``,
-  p = 0, 1, 2 the conservative, dissipative and random parts, (N, 27);
+- 1, whole box, by part: ``virial[b, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``,
+  p = 0, 1, 2 the conservative, dissipative and random parts, (n_blocks, 27);
 - 2, whole box, the total only (Green-Kubo):
-  ``virial[i, 3 al + be] += f_ij[al] r_ij[be]``, (N, 9);
+  ``virial[b, 3 al + be] += f_ij[al] r_ij[be]``, (n_blocks, 9);
 - 3, the region ``[lo, hi)`` by part, each term weighted by the fraction of the
   pair's segment inside it (the numbers of
   ``measure.ik_kernels.one_bin_pair_virial_rows``); rows that cannot reach
-  the region are left untouched;
+  the region add nothing;
 - 4, a grid of ``nb`` bins of edges ``width`` from ``lo``, by part:
   ``bins[bin, p, al, be]`` of the row's block (``bin_buf`` (n_blocks,
   n_bins, 3, 3, 3), summed by the caller in block order; the numbers of
-  ``measure.ik_kernels.bin_ik_stress``).
+  ``measure.ik_kernels.bin_ik_stress``); with ``virial`` (n_blocks, 9)
+  instead of (n_blocks, 0) also the whole box's total as mode 2 (a
+  Green-Kubo step that is also a slab step of the stress recorder).
 """
 
 from __future__ import annotations
@@ -49,26 +54,40 @@ from .sdpd_pair import (
 
 
 @njit(inline="always", cache=True)
-def _add_sym_parts(virial, i, c, d, e):
-    """Row ``i`` of a by-part virial += the symmetric central parts ``c, d,
-    e`` (conservative, dissipative, random), each (xx, xy, xz, yy, yz, zz)."""
+def _add_sym_parts(vir, c, d, e):
+    """A by-part virial row ``vir`` (27,) += the symmetric central parts ``c,
+    d, e`` (conservative, dissipative, random), each (xx, xy, xz, yy, yz, zz)."""
     for p, w in enumerate((c, d, e)):
         o = 9 * p
-        virial[i, o + 0] += w[0]
-        virial[i, o + 1] += w[1]
-        virial[i, o + 2] += w[2]
-        virial[i, o + 3] += w[1]
-        virial[i, o + 4] += w[3]
-        virial[i, o + 5] += w[4]
-        virial[i, o + 6] += w[2]
-        virial[i, o + 7] += w[4]
-        virial[i, o + 8] += w[5]
+        vir[o + 0] += w[0]
+        vir[o + 1] += w[1]
+        vir[o + 2] += w[2]
+        vir[o + 3] += w[1]
+        vir[o + 4] += w[3]
+        vir[o + 5] += w[4]
+        vir[o + 6] += w[2]
+        vir[o + 7] += w[4]
+        vir[o + 8] += w[5]
+
+
+@njit(inline="always", cache=True)
+def _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8):
+    """A total-virial row ``vir`` (9,) += the row-major 3 x 3 sums ``t``."""
+    vir[0] += t0
+    vir[1] += t1
+    vir[2] += t2
+    vir[3] += t3
+    vir[4] += t4
+    vir[5] += t5
+    vir[6] += t6
+    vir[7] += t7
+    vir[8] += t8
 
 
 @njit(inline="always", cache=True)
 def _row_by_part(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-    le_offset, le_dv, pp, force, region, virial, lo, hi,
+    le_offset, le_dv, pp, force, region, vir, lo, hi,
 ):  # fmt: skip
     """Row ``i`` with its virial by part: the whole box, or (``region``, a
     literal) the region ``[lo, hi)`` for the rows whose pairs can reach it,
@@ -125,8 +144,8 @@ def _row_by_part(
             qR = (w * f.nRx, w * f.nRy, w * f.nRz)
             for al in range(dim):
                 for be in range(dim):
-                    virial[i, 9 + 3 * al + be] += qD[al] * rv[be]
-                    virial[i, 18 + 3 * al + be] += qR[al] * rv[be]
+                    vir[9 + 3 * al + be] += qD[al] * rv[be]
+                    vir[18 + 3 * al + be] += qR[al] * rv[be]
         # the central parts s_p r (x) r are symmetric, summed in registers
         sC = w * f.s_C
         sD = w * f.s_D
@@ -161,7 +180,7 @@ def _row_by_part(
     force[i, 2] += fz
     if near:
         _add_sym_parts(
-            virial, i, (c0, c1, c2, c3, c4, c5), (d0, d1, d2, d3, d4, d5),
+            vir, (c0, c1, c2, c3, c4, c5), (d0, d1, d2, d3, d4, d5),
             (e0, e1, e2, e3, e4, e5),
         )  # fmt: skip
 
@@ -169,10 +188,11 @@ def _row_by_part(
 @njit(inline="always", cache=True)
 def _row_total(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-    le_offset, le_dv, pp, force, virial,
+    le_offset, le_dv, pp, force, vir,
 ):  # fmt: skip
-    """Row ``i`` with the total virial f_ij (x) r_ij (row-major 3 x 3, the
-    pair force already in registers); ``dim`` a literal 2 or 3."""
+    """Row ``i`` with the total virial f_ij (x) r_ij added to ``vir`` (9,)
+    (row-major 3 x 3, the pair force already in registers); ``dim`` a literal
+    2 or 3."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     fx = fy = fz = 0.0
@@ -210,25 +230,27 @@ def _row_total(
     force[i, 0] += fx
     force[i, 1] += fy
     force[i, 2] += fz
-    for k, w in enumerate((t0, t1, t2, t3, t4, t5, t6, t7, t8)):
-        virial[i, k] += w
+    _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
 
 
 @njit(inline="always", cache=True)
 def _row_grid(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
-    le_offset, le_dv, pp, force, lo, hi, width, nb, bins,
+    le_offset, le_dv, pp, force, lo, hi, width, nb, bins, total, vir,
 ):  # fmt: skip
     """Row ``i`` with its pairs' virial deposited, by part, into the bins of
     the grid over ``[lo, hi)`` (segment fractions per bin, periodic and
     Lees-Edwards images: the separate pass's deposition) of this row's
-    block's ``bins``; ``dim`` a literal 2 or 3."""
+    block's ``bins``; with ``total`` (a run-time flag: grid steps are few)
+    also the whole box's total virial into ``vir`` (9,), as ``_row_total``;
+    ``dim`` a literal 2 or 3."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     near = not row_far_from_region(
         pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, math.sqrt(h2)
     )
     fx = fy = fz = 0.0
+    t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
     for k in range(start[i], start[i + 1]):
@@ -249,6 +271,17 @@ def _row_grid(
         force[j, 0] -= gx
         force[j, 1] -= gy
         force[j, 2] -= gz
+        if total:
+            t0 += gx * dx
+            t1 += gx * dy
+            t3 += gy * dx
+            t4 += gy * dy
+            if dim == 3:
+                t2 += gx * dz
+                t5 += gy * dz
+                t6 += gz * dx
+                t7 += gz * dy
+                t8 += gz * dz
         if near and not segment_misses_region(
             row.x, row.y, row.z, dx, dy, dz, L, dim, lo, hi
         ):
@@ -260,6 +293,8 @@ def _row_grid(
     force[i, 0] += fx
     force[i, 1] += fy
     force[i, 2] += fz
+    if total:
+        _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
 
 
 @njit(parallel=True, cache=True)
@@ -283,13 +318,13 @@ def forces_whole_box(
                     _row_by_part(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, False, virial, lo, hi,
+                        acc, False, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, False, virial, lo, hi,
+                        acc, False, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -314,13 +349,13 @@ def forces_total(
                     _row_total(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, virial,
+                        acc, virial[b],
                     )  # fmt: skip
                 else:
                     _row_total(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, virial,
+                        acc, virial[b],
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -346,13 +381,13 @@ def forces_region(
                     _row_by_part(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, True, virial, lo, hi,
+                        acc, True, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, True, virial, lo, hi,
+                        acc, True, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -366,6 +401,7 @@ def forces_grid(
     """``physics.sdpd.compute_sdpd_forces`` with the virial by part in the
     bins of a grid (mode 4)."""
     private = scatter_f.shape[0] > 0
+    total = virial.shape[1] > 0
     force[:] = 0.0
     scatter_f[:] = 0.0
     for c in range(colour_start.shape[0] - 1):
@@ -373,18 +409,19 @@ def forces_grid(
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
             bins = bin_buf[b]
+            vir = virial[b]
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _row_grid(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, lo, hi, width, nb, bins,
+                        acc, lo, hi, width, nb, bins, total, vir,
                     )  # fmt: skip
                 else:
                     _row_grid(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, lo, hi, width, nb, bins,
+                        acc, lo, hi, width, nb, bins, total, vir,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)

@@ -133,11 +133,15 @@ class Simulation:
         # the pair virial summed in the force pass on the steps where an
         # operation asks for it (``wants_pair_virial(step)``), over its
         # ``pair_virial_grid`` (a ``measure.stress.BinGrid``; None or one exact
-        # bin: the whole box): per row (N, 27) by part, or (N, 9) the total
-        # when no asking operation needs the parts (``pair_virial_parts``
-        # False: Green-Kubo); per bin for a grid of several bins.
-        # ``pair_virial_mode`` and ``pair_virial_grid`` say what the pass of
-        # ``pair_virial_step`` summed (``_virial_request``)
+        # bin: the whole box): one row per block of the list (n_blocks, 27)
+        # by part, or (n_blocks, 9) the total when no asking operation needs
+        # the parts (``pair_virial_parts`` False: Green-Kubo); per bin for a
+        # grid of several bins, with the whole box's total beside it when a
+        # total-only operation asks on the same step. ``pair_virial_mode``,
+        # ``pair_virial_grid`` and ``pair_virial_whole_box`` (the rows are the
+        # whole box's) say what the pass of ``pair_virial_step`` summed
+        # (``_virial_request``)
+        self.pair_virial_whole_box = False
         self.pair_virial: np.ndarray | None = None
         self.pair_virial_bins: np.ndarray | None = None
         self.pair_virial_step = -1
@@ -146,7 +150,7 @@ class Simulation:
         self._virial_buffers: dict[int, np.ndarray] = {}
         self._bin_buffer = np.zeros((1, 1, 3, 3, 3))
         self._no_bins = np.zeros((1, 1, 3, 3, 3))
-        self._no_virial = np.zeros((1, 27))
+        self._no_virial = np.zeros((0, 27))
 
     # -- set-up ----------------------------------------------------------------
     def add(self, op: object, trigger: Trigger | None = None) -> None:
@@ -290,18 +294,17 @@ class Simulation:
         self._update_neighbors()  # may re-sort the state: read arrays after it
         self.compute_density()
         v = st.vel_pred if predictor else st.vel
-        mode, grid = self._virial_request(st.step) if predictor else (0, None)
+        mode, grid, total = (
+            self._virial_request(st.step) if predictor else (0, None, False)
+        )
         lo, hi, width, nb = _grid_arrays(grid)
         virial, bins = self._no_virial, self._no_bins
-        if mode in (1, 2, 3):
-            cols = 9 if mode == 2 else 27
-            buf = self._virial_buffers.get(cols)
-            if buf is None or buf.shape[0] != st.n:
-                buf = self._virial_buffers[cols] = np.zeros((st.n, cols))
-            else:
-                buf[:] = 0.0
-            self.pair_virial = virial = buf
-        elif mode == 4 and grid is not None:
+        if mode in (1, 2, 3) or total:
+            virial = self._virial_rows(27 if mode in (1, 3) else 9)
+            self.pair_virial = virial
+        if mode == 4 and grid is not None:
+            if not total:
+                virial = self._virial_rows(0)
             shape = (nl.block_arrays[2].shape[0] - 1, grid.n_bins, 3, 3, 3)
             if self._bin_buffer.shape != shape:
                 self._bin_buffer = np.zeros(shape)
@@ -339,18 +342,32 @@ class Simulation:
             self.pair_virial_bins = bins.sum(axis=0)  # the blocks in order
         self.pair_virial_step = st.step if mode else -1
         self.pair_virial_mode = mode
+        self.pair_virial_whole_box = mode in (1, 2) or total
         self.pair_virial_grid = grid
         for op in self.force_operations:
             op.add_forces(self)
         self._forces_valid = True
 
-    def _virial_request(self, step: int) -> tuple[int, Any]:
+    def _virial_rows(self, cols: int) -> np.ndarray:
+        """The zeroed (n_blocks, cols) virial rows of this step's force pass
+        (one row per block of the neighbour list, reused between steps)."""
+        n_rows = self.nlist.block_arrays[2].shape[0] - 1
+        buf = self._virial_buffers.get(cols)
+        if buf is None or buf.shape[0] != n_rows:
+            buf = self._virial_buffers[cols] = np.zeros((n_rows, cols))
+        else:
+            buf[:] = 0.0
+        return buf
+
+    def _virial_request(self, step: int) -> tuple[int, Any, bool]:
         """The fused virial ``step``'s force pass sums (only the step's
-        predictor pass asks: the forces the stress samples), and its grid:
-        0 none; the whole box (grid None) 1 by part (conservative,
-        dissipative, random), 2 the total only; the grid of the first asking
-        operation, 3 one bin (a region) by part, 4 several bins by part. A
-        whole-box request wins; an operation not served makes a pass of its
+        predictor pass asks: the forces the stress samples), its grid, and
+        whether the whole box's total comes with a grid: 0 none; the whole
+        box (grid None) 1 by part (conservative, dissipative, random), 2 the
+        total only; the grid of the first asking operation, 3 one bin (a
+        region) by part, 4 several bins by part. A whole-box request by part
+        wins; a total-only one shares the step with a grid of several bins
+        (mode 4 and the total); an operation not served makes a pass of its
         own."""
         asks = [
             op
@@ -358,13 +375,16 @@ class Simulation:
             if hasattr(op, "wants_pair_virial") and op.wants_pair_virial(step)
         ]
         box = [op for op in asks if _whole_box(getattr(op, "pair_virial_grid", None))]
-        if box:
-            return (1 if any(getattr(op, "pair_virial_parts", True) for op in box)
-                    else 2), None  # fmt: skip
-        if asks:
-            grid = cast(Any, asks[0]).pair_virial_grid
-            return (3 if grid.n_bins == 1 else 4), grid
-        return 0, None
+        grids = [op for op in asks if op not in box]
+        if box and any(getattr(op, "pair_virial_parts", True) for op in box):
+            return 1, None, False
+        if grids:
+            grid = cast(Any, grids[0]).pair_virial_grid
+            if grid.n_bins > 1:
+                return 4, grid, bool(box)
+            if not box:
+                return 3, grid, False
+        return (2, None, False) if box else (0, None, False)
 
     # -- the loop --------------------------------------------------------------
     def run(self, n_steps: int) -> None:
