@@ -32,13 +32,19 @@ from vrheo.measure.rheology import (
 from vrheo.measure.statistics import (
     MeanWithError,
     agree_within,
+    block_mean,
     mean_with_error,
 )
 from vrheo.measure.stress import PART_KINETIC, StressSampler
 from vrheo.measure.thermo import kinetic_temperature
 from vrheo.simulation.lees_edwards import LeesEdwardsSimulation
 
-from .checks import FLUID_ETA_OVER_INPUT, FLUID_ETA_OVER_INPUT_KH126, check_close
+from .checks import (
+    FLUID_ETA_OVER_INPUT,
+    FLUID_ETA_OVER_INPUT_KH126,
+    check_close,
+    t_sigma,
+)
 from .checks import seed as run_seed
 
 ETA = 3.0
@@ -64,12 +70,12 @@ def fluid(dim=2, **kw):
 
 
 # -- equilibrium ------------------------------------------------------------------
-def equilibrium_stress(edge, steps, dt=None, period=2, seed=3):
+def equilibrium_stress(edge, steps, dt=None, period=2, seed=3, warm=None):
     """Whole-box stress series at rest and the kinetic temperature samples."""
     seed = run_seed(seed)
     st = paper_state((edge, edge), seed, jitter=0.05)
     sim = vr.Simulation(st, fluid(), dt=dt, seed=seed)
-    sim.run(max(1000, steps // 10))
+    sim.run(max(1000, steps // 10) if warm is None else warm)
     samp = StressSampler(period=period)
     kts: list[float] = []
 
@@ -111,12 +117,50 @@ def check_equilibrium(samp, kts, n, kT_tol=None):
     return out
 
 
+def equilibrium_replica_means(samp, kts, n) -> dict[str, float]:
+    """One replica's plain means of the at-rest checks' quantities."""
+    S = samp.total_series(include_random=False)
+    kin = samp.series[:, PART_KINETIC]
+    return {
+        "sxx-syy": float(np.mean(S[:, 0, 0] - S[:, 1, 1])),
+        "sxy": float(np.mean(0.5 * (S[:, 0, 1] + S[:, 1, 0]))),
+        "kxy": float(np.mean(kin[:, 0, 1] / n)),
+        "kT_xx": float(np.mean(-kin[:, 0, 0] / n)),
+        "kT_yy": float(np.mean(-kin[:, 1, 1] / n)),
+        "kT_kin": float(np.mean(kts)),
+    }
+
+
+#: replicas of the CI at-rest test (independent seeds and initial jitter)
+EQUILIBRIUM_REPLICAS = 8
+
+
 @pytest.mark.validation
 def test_zero_flow_equilibrium_stress_is_isotropic():
-    sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=6000)
+    """sigma_xx - sigma_yy, sigma_xy and the kinetic sigma_xy vanish at rest
+    within the 3-sigma-equivalent Student t of 8 independent replicas, and
+    the kinetic part is -n kT I with the input kT within 2 %.
+
+    Replicas, not one long run: over 40 seeds of the former single 6000-step
+    run, the seed-to-seed scatter of sigma_xx - sigma_yy was 1.30 times its
+    mean single-run error bar (a slow component, ~0.3 % of the variance
+    correlated beyond 1500 samples, that one series cannot see), so that the
+    3-sigma check failed about three times as often as it should
+    (docs/validation.md, "Flakiness")."""
+    reps = []
+    for r in range(EQUILIBRIUM_REPLICAS):
+        sim, samp, kts, n = equilibrium_stress(
+            edge=4.0, steps=1500, seed=3 + 50 * r, warm=1000
+        )
+        reps.append(equilibrium_replica_means(samp, kts, n))
+    out = {k: block_mean(np.array([m[k] for m in reps])) for k in reps[0]}
+    tol = t_sigma(EQUILIBRIUM_REPLICAS - 1)
+    for k in ("sxx-syy", "sxy", "kxy"):
+        assert out[k].covers(0.0, tol), (k, out[k])
     # kinetic part = -n kT I with the input kT (the engine's predictor
     # lambda = 1/2 keeps kT_kin within ~0.5 % at the automatic dt)
-    out = check_equilibrium(samp, kts, n, kT_tol=0.02)
+    for k in ("kT_xx", "kT_yy"):
+        assert abs(out[k].mean - 1.0) < 0.02, (k, out[k])
     RESULTS["equilibrium_auto_dt"] = out
     print("\nequilibrium (dt auto =", sim.dt, "):", {k: str(v) for k, v in out.items()})
 
