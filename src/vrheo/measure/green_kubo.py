@@ -98,11 +98,24 @@ def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
         for k in range(9):
             for p in range(parts):
                 out[k // 3, k % 3] += pair_virial[r, 9 * p + k]
+    # the kinetic sums in scalars: accumulating into ``out`` (which the
+    # compiler must assume may alias ``vel``) costs a store per term
+    kxx = kxy = kxz = kyy = kyz = kzz = 0.0
     for i in range(vel.shape[0]):
         if frozen[i] == 0:
-            for a in range(dim):
-                for b in range(dim):
-                    out[a, b] += mass[i] * vel[i, a] * vel[i, b]
+            m = mass[i]
+            vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+            kxx += m * vx * vx
+            kxy += m * vx * vy
+            kyy += m * vy * vy
+            if dim == 3:
+                kxz += m * vx * vz
+                kyz += m * vy * vz
+                kzz += m * vz * vz
+    kin = ((kxx, kxy, kxz), (kxy, kyy, kyz), (kxz, kyz, kzz))
+    for a in range(dim):
+        for b in range(dim):
+            out[a, b] += kin[a][b]
     for a in range(3):
         for b in range(3):
             out[a, b] = -out[a, b] / volume
