@@ -210,12 +210,27 @@ def shear_channels(sigma: np.ndarray, dim: int) -> np.ndarray:
     """The independent components of the traceless symmetric part of a
     (3, 3) stress, weighted so that the sum of their squares is
     ``sum_ab P_ab^2``: diagonals ``P_aa``, off-diagonals ``sqrt(2) P_ab``."""
-    s = 0.5 * (sigma[:dim, :dim] + sigma[:dim, :dim].T)
-    tr = np.trace(s) / dim
-    out = [s[a, a] - tr for a in range(dim)]
+    out = np.empty(dim * (dim + 1) // 2)
+    shear_channels_into(np.ascontiguousarray(sigma, dtype=np.float64), dim, out)
+    return out
+
+
+@njit(cache=True)
+def shear_channels_into(sigma, dim, out):
+    """:func:`shear_channels` into ``out`` (dim (dim + 1) / 2,), compiled:
+    the Green-Kubo sampler calls it every step."""
+    tr = 0.0
+    for a in range(dim):
+        tr += sigma[a, a]
+    tr /= dim
+    for a in range(dim):
+        out[a] = sigma[a, a] - tr
     r2 = math.sqrt(2.0)
-    out += [r2 * s[a, b] for a in range(dim) for b in range(a + 1, dim)]
-    return np.array(out)
+    k = dim
+    for a in range(dim):
+        for b in range(a + 1, dim):
+            out[k] = r2 * 0.5 * (sigma[a, b] + sigma[b, a])
+            k += 1
 
 
 #: C_D of G(t) = V/(C_D kT) sum_ab <P_ab P_ab>
@@ -253,6 +268,7 @@ class GreenKuboSampler:
         self.dim = 0
         self.volume = 0.0
         self._sigma = np.zeros((3, 3))
+        self._channels = np.zeros(0)
 
     def attach(self, sim) -> None:
         """The whole box as one bin; one correlator per block."""
@@ -261,6 +277,7 @@ class GreenKuboSampler:
         self.grid = BinGrid(sim.L, st.dim, None, 1)
         self.volume = float(self.grid.volume)
         nch = st.dim * (st.dim + 1) // 2
+        self._channels = np.zeros(nch)
         self.correlators = [
             MultipleTauCorrelator(nch, self.levels) for _ in range(self.blocks)
         ]
@@ -298,7 +315,8 @@ class GreenKuboSampler:
         else:
             sums = ik_stress_sums(sim, self.grid, None, self.bonded)
             sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random too
-        self.correlators[b].add(shear_channels(sigma, self.dim))
+        shear_channels_into(sigma, self.dim, self._channels)
+        self.correlators[b].add(self._channels)
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Every block's correlator (exact restart)."""
@@ -379,5 +397,6 @@ __all__ = [
     "complex_modulus",
     "levels_for",
     "shear_channels",
+    "shear_channels_into",
     "viscosity_integral",
 ]
