@@ -34,7 +34,13 @@ from ..smoothing.lucy import lucy_w_clipped
 from .eos import tait_pressure
 from .pair_buffers import add_chunks, finish_forces
 from .sdpd_pair import pair_force_total, pair_row, pair_separation, sdpd_pair
-from .sdpd_virial import forces_grid, forces_region, forces_total, forces_whole_box
+from .sdpd_virial import (
+    forces_grid,
+    forces_grid_total,
+    forces_region,
+    forces_total,
+    forces_whole_box,
+)
 
 
 @njit(parallel=True, cache=True)
@@ -172,6 +178,7 @@ _FORCE_KERNELS = (
     forces_total,
     forces_region,
     forces_grid,
+    forces_grid_total,
 )
 
 
@@ -213,9 +220,9 @@ def compute_sdpd_forces(
             9); 3 by part for the region ``[lo, hi)``, each pair weighted by
             its segment fraction, (n_blocks, 27); 4 by part and bin of the grid
             of ``nb`` bins of edges ``width`` from ``lo`` into ``bin_buf``
-            (n_blocks, n_bins, 3, 3, 3), and the whole box's total into
-            ``virial`` when it is (n_blocks, 9) rather than (n_blocks, 0);
-            the caller sums the blocks in order (layouts:
+            (n_blocks, n_bins, 3, 3, 3); 5 as 4 and the whole box's total
+            into ``virial`` (n_blocks, 9); the caller sums the blocks in
+            order (layouts:
             ``physics.sdpd_virial``) [force length].
     """
     _FORCE_KERNELS[want_virial](

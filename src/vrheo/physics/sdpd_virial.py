@@ -25,9 +25,9 @@ particle; wall-wall pairs left out):
 - 4, a grid of ``nb`` bins of edges ``width`` from ``lo``, by part:
   ``bins[bin, p, al, be]`` of the row's block (``bin_buf`` (n_blocks,
   n_bins, 3, 3, 3), summed by the caller in block order; the numbers of
-  ``measure.ik_kernels.bin_ik_stress``); with ``virial`` (n_blocks, 9)
-  instead of (n_blocks, 0) also the whole box's total as mode 2 (a
-  Green-Kubo step that is also a slab step of the stress recorder).
+  ``measure.ik_kernels.bin_ik_stress``);
+- 5, mode 4 and the whole box's total as mode 2 into ``virial`` (n_blocks,
+  9) (a Green-Kubo step that is also a slab step of the stress recorder).
 """
 
 from __future__ import annotations
@@ -241,9 +241,8 @@ def _row_grid(
     """Row ``i`` with its pairs' virial deposited, by part, into the bins of
     the grid over ``[lo, hi)`` (segment fractions per bin, periodic and
     Lees-Edwards images: the separate pass's deposition) of this row's
-    block's ``bins``; with ``total`` (a run-time flag: grid steps are few)
-    also the whole box's total virial into ``vir`` (9,), as ``_row_total``;
-    ``dim`` a literal 2 or 3."""
+    block's ``bins``; with ``total`` (a literal) also the whole box's total
+    virial into ``vir`` (9,), as ``_row_total``; ``dim`` a literal 2 or 3."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     near = not row_far_from_region(
@@ -401,7 +400,6 @@ def forces_grid(
     """``physics.sdpd.compute_sdpd_forces`` with the virial by part in the
     bins of a grid (mode 4)."""
     private = scatter_f.shape[0] > 0
-    total = virial.shape[1] > 0
     force[:] = 0.0
     scatter_f[:] = 0.0
     for c in range(colour_start.shape[0] - 1):
@@ -416,12 +414,48 @@ def forces_grid(
                     _row_grid(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, lo, hi, width, nb, bins, total, vir,
+                        acc, lo, hi, width, nb, bins, False, vir,
                     )  # fmt: skip
                 else:
                     _row_grid(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
                         frozen, start, idx, L, le_offset, le_dv, pp,
-                        acc, lo, hi, width, nb, bins, total, vir,
+                        acc, lo, hi, width, nb, bins, False, vir,
+                    )  # fmt: skip
+    finish_forces(scatter_f, force, frozen)
+
+
+@njit(parallel=True, cache=True)
+def forces_grid_total(
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
+    le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
+):  # fmt: skip
+    """``physics.sdpd.compute_sdpd_forces`` with the virial by part in the
+    bins of a grid and the whole box's total in ``virial`` (n_blocks, 9)
+    (mode 5: a Green-Kubo step that is also a slab step). Its own kernel, so
+    that the grid pass of mode 4 carries none of the total's sums."""
+    private = scatter_f.shape[0] > 0
+    force[:] = 0.0
+    scatter_f[:] = 0.0
+    for c in range(colour_start.shape[0] - 1):
+        for t in prange(colour_start[c], colour_start[c + 1]):
+            b = colour_blocks[t]
+            acc = scatter_f[b] if private else force
+            bins = bin_buf[b]
+            vir = virial[b]
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_grid(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, True, vir,
+                    )  # fmt: skip
+                else:
+                    _row_grid(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, True, vir,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)

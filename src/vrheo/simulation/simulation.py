@@ -330,7 +330,7 @@ class Simulation:
             self.le_dv,
             self.pair_params(),
             st.force,
-            mode,
+            5 if total else mode,
             virial,
             lo,
             hi,
