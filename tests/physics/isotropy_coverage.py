@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 
 from vrheo.measure.statistics import mean_with_error
-from vrheo.measure.stress import PART_KINETIC
 
 from . import test_rheometry as rheometry
 
@@ -35,13 +34,8 @@ OUT = RECORDS / "isotropy_coverage.json"
 def one_seed(k: int) -> dict:
     os.environ["VRHEO_VALIDATION_SEED"] = str(k)
     _, samp, _, n = rheometry.equilibrium_stress(edge=4.0, steps=6000)
-    S = samp.total_series(include_random=False)
-    kin = samp.series[:, PART_KINETIC]
-    series = {
-        "sxx-syy": S[:, 0, 0] - S[:, 1, 1],
-        "sxy": 0.5 * (S[:, 0, 1] + S[:, 1, 0]),
-        "kxy": kin[:, 0, 1] / n,
-    }
+    every = rheometry.at_rest_series(samp, n)
+    series = {k: every[k] for k in ("sxx-syy", "sxy", "kxy")}
     rec: dict = {"k": k}
     for name, a in series.items():
         for meth in METHODS:

@@ -93,16 +93,27 @@ def equilibrium_stress(edge, steps, dt=None, period=2, seed=3, warm=None):
     return sim, samp, np.array(kts), n
 
 
-def check_equilibrium(samp, kts, n, kT_tol=None):
+def at_rest_series(samp, n) -> dict[str, np.ndarray]:
+    """The series the at-rest checks test: sigma_xx - sigma_yy, sigma_xy and
+    the pressure of the total stress (no random virial), the kinetic
+    sigma_xy / n and the kinetic temperatures -sigma^K_aa / n."""
     S = samp.total_series(include_random=False)
-    diff = mean_with_error(S[:, 0, 0] - S[:, 1, 1])
-    sxy = mean_with_error(0.5 * (S[:, 0, 1] + S[:, 1, 0]))
-    p = mean_with_error(-0.5 * (S[:, 0, 0] + S[:, 1, 1]))
     kin = samp.series[:, PART_KINETIC]
-    kxx = mean_with_error(-kin[:, 0, 0] / n)
-    kyy = mean_with_error(-kin[:, 1, 1] / n)
-    kxy = mean_with_error(kin[:, 0, 1] / n)
-    out = {"sxx-syy": diff, "sxy": sxy, "pressure": p, "kT_xx": kxx, "kT_yy": kyy}
+    return {
+        "sxx-syy": S[:, 0, 0] - S[:, 1, 1],
+        "sxy": 0.5 * (S[:, 0, 1] + S[:, 1, 0]),
+        "pressure": -0.5 * (S[:, 0, 0] + S[:, 1, 1]),
+        "kxy": kin[:, 0, 1] / n,
+        "kT_xx": -kin[:, 0, 0] / n,
+        "kT_yy": -kin[:, 1, 1] / n,
+    }
+
+
+def check_equilibrium(samp, kts, n, kT_tol=None):
+    series = at_rest_series(samp, n)
+    est = {k: mean_with_error(a) for k, a in series.items()}
+    diff, sxy, kxy = est["sxx-syy"], est["sxy"], est["kxy"]
+    out = {k: est[k] for k in ("sxx-syy", "sxy", "pressure", "kT_xx", "kT_yy")}
     out["kT_kin"] = float(np.mean(kts))
     # isotropic mean stress, no shear stress at rest
     assert diff.covers(0.0, 3.0), diff
@@ -112,23 +123,16 @@ def check_equilibrium(samp, kts, n, kT_tol=None):
     # kinetic temperature, sample by sample, is a unit test of the code:
     # tests/unit/test_measure_stress.py)
     if kT_tol is not None:
-        for k in (kxx, kyy):
+        for k in (est["kT_xx"], est["kT_yy"]):
             assert abs(k.mean - 1.0) < kT_tol, k
     return out
 
 
 def equilibrium_replica_means(samp, kts, n) -> dict[str, float]:
     """One replica's plain means of the at-rest checks' quantities."""
-    S = samp.total_series(include_random=False)
-    kin = samp.series[:, PART_KINETIC]
-    return {
-        "sxx-syy": float(np.mean(S[:, 0, 0] - S[:, 1, 1])),
-        "sxy": float(np.mean(0.5 * (S[:, 0, 1] + S[:, 1, 0]))),
-        "kxy": float(np.mean(kin[:, 0, 1] / n)),
-        "kT_xx": float(np.mean(-kin[:, 0, 0] / n)),
-        "kT_yy": float(np.mean(-kin[:, 1, 1] / n)),
-        "kT_kin": float(np.mean(kts)),
-    }
+    means = {k: float(np.mean(a)) for k, a in at_rest_series(samp, n).items()}
+    means["kT_kin"] = float(np.mean(kts))
+    return means
 
 
 #: replicas of the CI at-rest test (independent seeds and initial jitter)
