@@ -92,7 +92,9 @@ def value(res: dict[str, Any], key: str) -> list[float]:
 # -- Green-Kubo -------------------------------------------------------------------
 def part_green_kubo(out: Path, seed: int, steps: int, blocks: int, quick: bool) -> None:
     """Equilibrium run; after every completed block the blocks' G(t) so far
-    are written to ``gk_seed<seed>.npz`` (t, G (blocks, lags))."""
+    are written to ``gk_seed<seed>.npz`` (t, G (blocks, lags), and each
+    shear channel's share, G_channels (blocks, lags, channels): in 2D
+    (sigma_xx - sigma_yy) / 2 twice, then sqrt(2) sigma_xy)."""
     rest = 2000 if quick else REST_STEPS
     exp = Experiment.from_parts(
         fluid=FLUID,
@@ -111,9 +113,10 @@ def part_green_kubo(out: Path, seed: int, steps: int, blocks: int, quick: bool) 
     assert gk is not None
     for b in range(1, blocks + 1):
         exp.run_to(rest + b * gk.block_steps)
-        t, G = gk.modulus_blocks(FLUID["kT"], DT)
-        np.savez(out / f"gk_seed{seed}.npz", t=t, G=G, n_particles=exp.sim.state.n,
-                 volume=gk.volume, steps_done=exp.sim.state.step)  # fmt: skip
+        t, G_ch = gk.modulus_blocks(FLUID["kT"], DT, by_channel=True)
+        np.savez(out / f"gk_seed{seed}.npz", t=t, G=G_ch.sum(axis=2), G_channels=G_ch,
+                 n_particles=exp.sim.state.n, volume=gk.volume,
+                 steps_done=exp.sim.state.step)  # fmt: skip
         print(f"green-kubo seed {seed}: block {b}/{blocks}", flush=True)
 
 

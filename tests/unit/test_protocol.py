@@ -402,6 +402,39 @@ def test_green_kubo_stress_of_a_melt_equals_the_stress_pass():
     assert np.abs(ref).max() > 1.0
 
 
+def test_green_kubo_modulus_by_channel_sums_to_the_modulus():
+    """``modulus_blocks(by_channel=True)`` splits each block's G(t) into the
+    shear channels (2D: (sigma_xx - sigma_yy) / 2 twice, sqrt(2) sigma_xy);
+    their sum is the block's G bitwise to round-off, the two diagonal
+    channels are equal (they are one series with opposite signs), and
+    the split at lag 0 is not trivial."""
+    from vrheo.measure.green_kubo import GreenKuboSampler
+
+    d = {
+        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+        "fluid": FLUID,
+        "run": {"steps": 70, "dt": 5e-4},
+        "measurement": {
+            "equilibration": 10,
+            "sample_every": 5,
+            "green_kubo": True,
+            "green_kubo_blocks": 2,
+            "green_kubo_max_lag": 0.005,
+        },
+    }
+    exp = Experiment(validate_experiment(d))
+    exp.run_to()
+    gk = exp.green_kubo
+    assert isinstance(gk, GreenKuboSampler)
+    t, G = gk.modulus_blocks(1.0, 5e-4)
+    t2, G_ch = gk.modulus_blocks(1.0, 5e-4, by_channel=True)
+    assert G.shape == (2, t.size) and G_ch.shape == (2, t.size, 3)
+    np.testing.assert_array_equal(t, t2)
+    np.testing.assert_allclose(G_ch.sum(axis=2), G, rtol=1e-13)
+    np.testing.assert_allclose(G_ch[..., 0], G_ch[..., 1], rtol=1e-12)
+    assert not np.allclose(G_ch[:, 0, 0], G_ch[:, 0, 2], rtol=1e-3)
+
+
 def test_a_melt_under_a_time_dependent_protocol_has_results():
     """Chains with a protocol that has no steady rate: the moduli and the
     chain statistics, and no steady bond-part viscosity (there is no rate to

@@ -330,9 +330,13 @@ class GreenKuboSampler:
         for k, c in enumerate(self.correlators):
             c.load_state_dict(d, f"green_kubo/{k}")
 
-    def modulus_blocks(self, kT: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def modulus_blocks(
+        self, kT: float, dt: float, by_channel: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(t, G)``: lag times up to ``max_lag`` [time] (K,) and ``G(t)`` per
-        complete block (B, K)."""
+        complete block (B, K); with ``by_channel`` each channel's share of it
+        (B, K, channels), in the order of :func:`shear_channels` (their sum
+        over the last axis is ``G``)."""
         norm = self.volume / (SHEAR_NORMALISATION[self.dim] * kT)
         rows, t = [], np.zeros(0)
         for c in self.correlators:
@@ -342,8 +346,9 @@ class GreenKuboSampler:
             keep = lags <= self.max_lag
             lags, C = lags[keep], C[keep]
             t = lags * dt
-            rows.append(norm * C.sum(axis=1))
-        return t, np.array(rows).reshape(len(rows), t.size)
+            rows.append(norm * (C if by_channel else C.sum(axis=1)))
+        shape = (len(rows), t.size) + ((self._channels.size,) if by_channel else ())
+        return t, np.array(rows).reshape(shape)
 
 
 def viscosity_integral(t: np.ndarray, G: np.ndarray) -> np.ndarray:
