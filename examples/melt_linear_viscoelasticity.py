@@ -305,6 +305,35 @@ def green_kubo_summary(t: np.ndarray, G: np.ndarray, omegas: list[float]) -> dic
     }
 
 
+def green_kubo_by_channel(out: Path, t: np.ndarray) -> dict | None:
+    """eta_0 from the normal-stress channel and from the shear-stress
+    channel apart (2D), where every file of ``out`` has ``G_channels``.
+
+    In an isotropic fluid ((sigma_xx - sigma_yy) / 2 and sigma_xy have the
+    same autocorrelation) each carries half of G: twice either integral is an
+    estimate of eta_0 on its own, and the two must agree within their errors.
+    """
+    from vrheo.measure.green_kubo import viscosity_integral
+
+    parts = []
+    for f in sorted(out.glob("gk_seed*.npz")):
+        d = np.load(f)
+        if "G_channels" not in d or d["G_channels"].shape[2] != 3:
+            return None
+        parts.append(d["G_channels"][:, : t.size])
+    Gc = np.concatenate(parts)
+    k = min(int(np.searchsorted(t, min(T_CUT, float(t[-1])))), t.size - 1)
+    normal = 2.0 * viscosity_integral(t, Gc[:, :, 0] + Gc[:, :, 1])[:, k]
+    shear = 2.0 * viscosity_integral(t, Gc[:, :, 2])[:, k]
+    a, b = mean_sem(normal), mean_sem(shear)
+    return {
+        "normal_stress_channel": a,
+        "shear_stress_channel": b,
+        "z_difference": z_score(a, b),
+        "per_block": {"normal": normal.tolist(), "shear": shear.tolist()},
+    }
+
+
 def z_score(a: list[float], b: list[float]) -> float:
     return (a[0] - b[0]) / math.hypot(a[1], b[1])
 
@@ -335,6 +364,9 @@ def part_compare(out: Path, record: Path | None, figure: Path | None) -> dict:
     t, G, files = load_green_kubo(out)
     gk = green_kubo_summary(t, G, [r["omega"] for r in saos])
     gk["files"] = files
+    split = green_kubo_by_channel(out, t)
+    if split is not None:
+        gk["eta_0_by_channel"] = split
     le = LE_FLOW_CURVE[0.3]
     eta0 = gk["eta_0"]
     rows = {

@@ -101,6 +101,11 @@ def test_melt_linear_viscoelasticity_example_quick(tmp_path):
     assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
     rec = json.loads((tmp_path / "record.json").read_text())
     assert rec["green_kubo"]["blocks"] == 4
+    split = rec["green_kubo"]["eta_0_by_channel"]
+    assert len(split["per_block"]["shear"]) == 4
+    # the two channels' halves of eta_0 add up to the total, block by block
+    total = sum(split["per_block"]["normal"]) + sum(split["per_block"]["shear"])
+    assert abs(total / 2 - 4 * rec["green_kubo"]["eta_0"][0]) < 1e-9 * abs(total)
     assert rec["saos_vs_green_kubo"][0]["omega"] == 10.0
     assert "G_prime_ratio" in rec["window"][0]
     assert rec["creep"][0]["creep_rate"][0] > 0
