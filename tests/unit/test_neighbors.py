@@ -75,3 +75,45 @@ def test_rebuild_criterion(rng):
     assert not nl.needs_rebuild(moved)
     moved[5, 0] += 0.02
     assert nl.needs_rebuild(moved)
+
+
+@pytest.mark.parametrize("cell_sorted", [False, True])
+def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
+    """100 000 particles: pairs whose ``j - i`` exceeds ``MAX_OFFSET`` go to
+    the int32 ``far`` list (escape 0 in ``off``). The decoded list, and the
+    sequence a compiled pass reads with ``listed_neighbour``, hold exactly
+    the pairs of a periodic k-d tree. Random order puts most pairs far; in
+    cell order (as a simulation keeps its particles) only the pairs across
+    the y faces are."""
+    from numba import njit
+    from scipy.spatial import cKDTree
+
+    from vrheo.neighbors.verlet import MAX_OFFSET, listed_neighbour
+
+    @njit
+    def read_rows(start, off, fstart, far, out):
+        for i in range(start.shape[0] - 1):
+            f = fstart[i]
+            for k in range(start[i], start[i + 1]):
+                j, f = listed_neighbour(i, k, off, far, f)
+                out[k] = j
+
+    L = np.array([64.0, 64.0, 1.0])
+    n = 100_000
+    pos = random_positions(rng, L, 2, n)
+    nl = NeighborList(L, 2, 0.5, 0.1, n)
+    if cell_sorted:
+        pos = pos[nl.cell_order(pos)]
+    nl.build(pos)
+    n_far = int(nl.fstart[-1])
+    assert n_far > 0 and nl.off.dtype == np.uint16
+    assert n_far < (0.01 if cell_sorted else 0.9) * nl.start[-1]
+    tree = cKDTree(pos[:, :2], boxsize=L[:2])
+    ref = tree.query_pairs(0.6, output_type="ndarray")
+    ref = ref[np.lexsort((ref[:, 1], ref[:, 0]))]
+    np.testing.assert_array_equal(nl.pairs(), ref)
+    seen = np.zeros(int(nl.start[-1]), dtype=np.int64)
+    read_rows(nl.start, *nl.nbrs, seen)
+    np.testing.assert_array_equal(seen, nl.idx)
+    rows = np.repeat(np.arange(n), nl.counts)
+    assert np.all((seen - rows > MAX_OFFSET) == (nl.off[: nl.start[-1]] == 0))

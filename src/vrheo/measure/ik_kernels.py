@@ -29,7 +29,7 @@ from ..geometry.segments import (
     row_far_from_region,
     segment_misses_region,
 )
-from ..neighbors.verlet import minimum_image
+from ..neighbors.verlet import listed_neighbour, minimum_image
 from ..physics.sdpd_pair import (
     pair_force_parts,
     pair_row,
@@ -63,7 +63,7 @@ def _pair_parts(
 
 @njit(inline="always", cache=True)
 def _one_bin_row(
-    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, exact_box, lo, hi, acc,
 ):  # fmt: skip
     """Row ``i`` of ``one_bin_pair_virial_rows``; ``dim`` a literal 2 or 3 (so
@@ -96,8 +96,9 @@ def _one_bin_row(
     s220 = 0.0
     s221 = 0.0
     s222 = 0.0
+    f_far = nbrs[1][i]
     for kk in range(start[i], start[i + 1]):
-        j = idx[kk]
+        j, f_far = listed_neighbour(i, kk, nbrs[0], nbrs[2], f_far)
         if j <= i or (frozen[i] != 0 and frozen[j] != 0):
             continue
         dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -183,7 +184,7 @@ def one_bin_pair_virial_rows(
     tag,
     frozen,
     start,
-    idx,
+    nbrs,
     L,
     dim,
     le_offset,
@@ -217,7 +218,7 @@ def one_bin_pair_virial_rows(
             ):
                 _one_bin_row(
                     i, 2, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                    start, idx, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
+                    start, nbrs, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
                 )  # fmt: skip
         return
     for i in prange(n):
@@ -226,7 +227,7 @@ def one_bin_pair_virial_rows(
         ):
             _one_bin_row(
                 i, 3, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                start, idx, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
+                start, nbrs, L, le_offset, le_dv, pp, exact_box, lo, hi, acc,
             )  # fmt: skip
 
 
@@ -241,7 +242,7 @@ def bin_ik_stress(
     tag,
     frozen,
     start,
-    idx,
+    nbrs,
     L,
     dim,
     le_offset,
@@ -262,7 +263,7 @@ def bin_ik_stress(
         d, P, inv_d, inv_sqrt_d, tag, frozen: number density, p/d^2, 1/d,
             1/sqrt(d) (``state.inv_d``, ``state.inv_sqrt_d``), tags, frozen
             flags (N,).
-        start, idx: CSR Verlet list (``sim.nlist``, full or half: only
+        start, nbrs: CSR Verlet list (``sim.nlist``, full or half: only
             ``j > i`` entries are used).
         L, dim, le_offset, le_dv: box (3,), dimension, Lees-Edwards offset
             and velocity jump.
@@ -295,8 +296,9 @@ def bin_ik_stress(
             ):
                 continue
             row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
+            f_far = nbrs[1][i]
             for kk in range(start[i], start[i + 1]):
-                j = idx[kk]
+                j, f_far = listed_neighbour(i, kk, nbrs[0], nbrs[2], f_far)
                 if j <= i or (frozen[i] != 0 and frozen[j] != 0):
                     continue
                 dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -394,7 +396,7 @@ def global_pair_virial(
     tag,
     frozen,
     start,
-    idx,
+    nbrs,
     L,
     dim,
     le_offset,
@@ -412,8 +414,9 @@ def global_pair_virial(
     rows = np.zeros((n, 3, 3, 3))
     for i in prange(n):
         row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
+        f_far = nbrs[1][i]
         for kk in range(start[i], start[i + 1]):
-            j = idx[kk]
+            j, f_far = listed_neighbour(i, kk, nbrs[0], nbrs[2], f_far)
             if j <= i or (frozen[i] != 0 and frozen[j] != 0):
                 continue
             dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)

@@ -214,7 +214,7 @@ def _pair_virial_pass(
 ) -> None:
     """Add the pair virial per bin and part to ``out`` in a pass of its own."""
     st = sim.state
-    start, idx = sim.nlist.start, sim.nlist.idx
+    start, nbrs = sim.nlist.start, sim.nlist.nbrs
     pp = sim.pair_params()
     if not random:
         pp = pp.without_noise()
@@ -230,7 +230,7 @@ def _pair_virial_pass(
             st.tag,
             st.frozen,
             start,
-            idx,
+            nbrs,
             sim.L,
             st.dim,
             sim.le_offset,
@@ -253,7 +253,7 @@ def _pair_virial_pass(
             st.tag,
             st.frozen,
             start,
-            idx,
+            nbrs,
             sim.L,
             st.dim,
             sim.le_offset,
@@ -380,7 +380,7 @@ def global_virial_stress(
         st.tag,
         st.frozen,
         nl.start,
-        nl.idx,
+        nl.nbrs,
         sim.L,
         st.dim,
         sim.le_offset,

@@ -10,6 +10,16 @@ while no particle has moved more than ``skin / 2`` since the build.
 
 Lees-Edwards boxes pass ``le_offset`` (the x shift of the image above the top
 y face); it is zero for a plain periodic box.
+
+Storage (``NeighborList.nbrs``): the list holds 16-bit offsets ``off[k] = j
+- i`` (1 .. ``MAX_OFFSET``). The particles are sorted in cell order at each
+build, so almost every listed ``j`` is close to ``i`` in index. The few pairs
+whose offset does not fit (pairs across the periodic faces of the slowest
+cell axis, in large boxes) hold the escape value 0 and their ``j`` in a
+second, int32 list ``far``, row ``i``'s from ``fstart[i]``, in the
+list's order. A pair pass reads them with ``listed_neighbour`` and sees the
+same ``j`` sequence as a plain int32 list, so sums keep their order: 2 bytes
+an entry instead of 4 (3D: ~220 entries a particle).
 """
 
 from __future__ import annotations
@@ -59,52 +69,51 @@ def minimum_image(xi, yi, zi, xj, yj, zj, L, dim, le_offset):
     return dx, dy, dz, cross
 
 
+#: the largest ``j - i`` the 16-bit list stores; larger ones go to ``far``
+MAX_OFFSET = 65535
+
+
+@njit(inline="always", cache=True)
+def listed_neighbour(i, k, off, far, f):
+    """Entry ``k`` of row ``i`` of the list ``(off, far)``: ``(j, f')``, where
+    ``f`` is the row's next slot in ``far`` (``fstart[i]`` before its first
+    entry) and ``f'`` the next one after this entry."""
+    o = off[k]
+    if o != 0:
+        return np.int64(i) + np.int64(o), f
+    return np.int64(far[f]), f + 1
+
+
 @njit(parallel=True, cache=True)
 def count_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts
-):
-    """counts[i] = number of j > i within sqrt(rc2) (parallel over i)."""
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts,
+    far_counts,
+):  # fmt: skip
+    """``counts[i]``: the number of j > i within sqrt(rc2); ``far_counts[i]``:
+    how many of them are more than ``MAX_OFFSET`` above ``i`` (parallel over i)."""
     n = pos.shape[0]
+    empty_off = np.zeros(0, dtype=np.uint16)
+    empty_far = np.zeros(0, dtype=np.int32)
     for i in prange(n):
-        counts[i] = _scan(
-            i,
-            pos,
-            L,
-            dim,
-            le_offset,
-            nc,
-            reach,
-            cell_start,
-            cell_particles,
-            rc2,
-            counts,
-            0,
-            False,
-        )
+        counts[i], far_counts[i] = _scan(
+            i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
+            empty_off, empty_far, 0, 0, False,
+        )  # fmt: skip
 
 
 @njit(parallel=True, cache=True)
 def fill_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start, idx
-):
-    """Write the neighbours j > i of i into idx[start[i]:start[i+1]]."""
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start,
+    off, fstart, far,
+):  # fmt: skip
+    """Write the neighbours j > i of i into ``off[start[i]:start[i+1]]`` (and
+    the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring)."""
     n = pos.shape[0]
     for i in prange(n):
         _scan(
-            i,
-            pos,
-            L,
-            dim,
-            le_offset,
-            nc,
-            reach,
-            cell_start,
-            cell_particles,
-            rc2,
-            idx,
-            start[i],
-            True,
-        )
+            i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
+            off, far, start[i], fstart[i], True,
+        )  # fmt: skip
 
 
 @njit(inline="always", cache=True)
@@ -119,8 +128,10 @@ def _scan(
     cell_start,
     cell_particles,
     rc2,
-    out,
+    off,
+    far,
     offset,
+    far_offset,
     write,
 ):
     xi = pos[i, 0]
@@ -138,6 +149,7 @@ def _scan(
     # are shifted: scan the whole x row there (simple and rare).
     le = le_offset != 0.0
     count = 0
+    n_far = 0
     for a in range(nz):
         zc = (cz + oz + a) % nc[2]
         for b in range(ny):
@@ -168,10 +180,17 @@ def _scan(
                         le_offset,
                     )
                     if dx * dx + dy * dy + dz * dz < rc2:
-                        if write:
-                            out[offset + count] = j
+                        o = j - i
+                        if o <= MAX_OFFSET:
+                            if write:
+                                off[offset + count] = o
+                        else:
+                            if write:
+                                off[offset + count] = 0
+                                far[far_offset + n_far] = j
+                            n_far += 1
                         count += 1
-    return count
+    return count, n_far
 
 
 @njit(cache=True)
@@ -204,8 +223,11 @@ class NeighborList:
             Lees-Edwards box (``neighbors.blocks.block_grid``).
 
     Attributes:
-        start, idx: the CSR list, ``idx[start[i]:start[i+1]]`` the ``j > i``
-            listed with ``i``.
+        start, off, fstart, far: the CSR list, ``off[start[i]:start[i+1]]``
+            the ``j > i`` listed with ``i`` as offsets ``j - i``, 0 for one
+            in ``far`` (module docstring); ``nbrs`` is ``(off, fstart,
+            far)``, what the pair passes take beside ``start``, and ``idx``
+            the decoded list (for tests and analysis).
         blocks: the ``ColouredBlocks`` of the build (for the pair passes).
     """
 
@@ -229,8 +251,11 @@ class NeighborList:
         self.sort_cells = CellList(self.L, dim, self.r_list, n, reach=1)
         self.blocks = ColouredBlocks(self.L, dim, self.r_list, n, sliding)
         self.counts = np.zeros(n, dtype=np.int32)
+        self.far_counts = np.zeros(n, dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
-        self.idx = np.zeros(max(1, n * capacity), dtype=np.int32)
+        self.fstart = np.zeros(n + 1, dtype=np.int64)
+        self.off = np.zeros(max(1, n * capacity), dtype=np.uint16)
+        self.far = np.zeros(16, dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
         self.n_builds = 0
         self.n_reallocations = 0
@@ -257,7 +282,9 @@ class NeighborList:
         n = pos.shape[0]
         if self.counts.shape[0] != n:
             self.counts = np.zeros(n, dtype=np.int32)
+            self.far_counts = np.zeros(n, dtype=np.int32)
             self.start = np.zeros(n + 1, dtype=np.int64)
+            self.fstart = np.zeros(n + 1, dtype=np.int64)
         self.cells.build(pos)
         c = self.cells
         rc2 = self.r_list * self.r_list
@@ -272,16 +299,23 @@ class NeighborList:
             c.cell_particles,
             rc2,
             self.counts,
+            self.far_counts,
         )
         self.start[0] = 0
         np.cumsum(self.counts, out=self.start[1:])
+        self.fstart[0] = 0
+        np.cumsum(self.far_counts, out=self.fstart[1:])
         total = int(self.start[-1])
-        if total > self.idx.shape[0]:
+        if total > self.off.shape[0]:
             # overflow: reallocate with 5% headroom (the counts are exact);
             # the old list goes first, so the two never coexist
-            self.idx = np.zeros(0, dtype=np.int32)
-            self.idx = np.zeros(int(total * 1.05) + 16, dtype=np.int32)
+            self.off = np.zeros(0, dtype=np.uint16)
+            self.off = np.zeros(int(total * 1.05) + 16, dtype=np.uint16)
             self.n_reallocations += 1
+        n_far = int(self.fstart[-1])
+        if n_far > self.far.shape[0]:
+            self.far = np.zeros(0, dtype=np.int32)
+            self.far = np.zeros(int(n_far * 1.05) + 16, dtype=np.int32)
         fill_neighbors(
             pos,
             self.L,
@@ -293,16 +327,36 @@ class NeighborList:
             c.cell_particles,
             rc2,
             self.start,
-            self.idx,
+            self.off,
+            self.fstart,
+            self.far,
         )
         self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
         self.n_builds += 1
 
+    @property
+    def nbrs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(off, fstart, far)``: the list as the pair passes take it (beside
+        ``start``; read with ``listed_neighbour``)."""
+        return self.off, self.fstart, self.far
+
+    @property
+    def idx(self) -> np.ndarray:
+        """The listed ``j`` of every row in list order, decoded (int64,
+        ``idx[start[i]:start[i+1]]`` row ``i``'s; a copy, for tests and
+        analysis)."""
+        total = int(self.start[-1])
+        rows = np.repeat(np.arange(self.counts.shape[0], dtype=np.int64), self.counts)
+        o = self.off[:total].astype(np.int64)
+        j = rows + o
+        j[o == 0] = self.far[: int(self.fstart[-1])]
+        return j
+
     def pairs(self) -> np.ndarray:
         """All listed (i, j) (i < j), sorted; for tests and analysis."""
         i = np.repeat(np.arange(self.counts.shape[0]), self.counts)
-        j = self.idx[: self.start[-1]].astype(np.int64)
+        j = self.idx
         p = np.stack([i, j], axis=1)
         return p[np.lexsort((p[:, 1], p[:, 0]))]
 
@@ -317,9 +371,12 @@ class NeighborList:
     def memory_bytes(self) -> int:
         """Bytes held by the list and its cell list."""
         return int(
-            self.idx.nbytes
+            self.off.nbytes
+            + self.far.nbytes
             + self.start.nbytes
+            + self.fstart.nbytes
             + self.counts.nbytes
+            + self.far_counts.nbytes
             + self.pos_ref.nbytes
             + self.cells.cell_of.nbytes
             + self.cells.cell_particles.nbytes

@@ -29,7 +29,7 @@ import math
 
 from numba import njit, prange
 
-from ..neighbors.verlet import minimum_image
+from ..neighbors.verlet import listed_neighbour, minimum_image
 from ..smoothing.lucy import lucy_w_clipped
 from .eos import tait_pressure
 from .pair_buffers import add_chunks, finish_forces
@@ -45,13 +45,13 @@ from .sdpd_virial import (
 
 @njit(parallel=True, cache=True)
 def compute_density(
-    pos, mass, start, idx, colour_start, colour_blocks, block_start,
+    pos, mass, start, nbrs, colour_start, colour_blocks, block_start,
     block_particles, scatter_d, L, dim, le_offset, h2, inv_h, w0, inv_rho0, B,
     pb, rho_min, rho_max, d, p, P, inv_d, inv_sqrt_d,
 ):  # fmt: skip
     """Number density by summation (self term included), Tait pressure.
 
-    ``d_i = sum_j W(r_ij)`` over the half list ``start, idx``: each pair adds
+    ``d_i = sum_j W(r_ij)`` over the half list ``start, nbrs``: each pair adds
     its kernel value to both ends, the coloured blocks ``colour_start,
     colour_blocks, block_start, block_particles`` (``neighbors.blocks``) one
     colour at a time, so the sums do not depend on the thread count; in a
@@ -77,8 +77,9 @@ def compute_density(
                 yi = pos[i, 1]
                 zi = pos[i, 2]
                 s = 0.0
+                f_far = nbrs[1][i]
                 for k in range(start[i], start[i + 1]):
-                    j = idx[k]
+                    j, f_far = listed_neighbour(i, k, nbrs[0], nbrs[2], f_far)
                     dx, dy, dz, cr = minimum_image(
                         xi, yi, zi, pos[j, 0], pos[j, 1], pos[j, 2], L, dim, le_offset
                     )
@@ -108,7 +109,7 @@ def compute_density(
 
 @njit(inline="always", cache=True)
 def _row_plain(
-    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, force,
 ):  # fmt: skip
     """Row ``i`` of ``compute_sdpd_forces``: the pairs listed with ``i``, each
@@ -119,8 +120,9 @@ def _row_plain(
     fx = fy = fz = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    f_far = nbrs[1][i]
     for k in range(start[i], start[i + 1]):
-        j = idx[k]
+        j, f_far = listed_neighbour(i, k, nbrs[0], nbrs[2], f_far)
         if i_frozen and frozen[j] != 0:
             continue  # wall-wall pair: no force is needed on either end
         dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -144,7 +146,7 @@ def _row_plain(
 
 @njit(parallel=True, cache=True)
 def _forces_plain(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -161,12 +163,12 @@ def _forces_plain(
                 if dim == 2:
                     _row_plain(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, idx, L, le_offset, le_dv, pp, acc,
+                        start, nbrs, L, le_offset, le_dv, pp, acc,
                     )  # fmt: skip
                 else:
                     _row_plain(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, idx, L, le_offset, le_dv, pp, acc,
+                        start, nbrs, L, le_offset, le_dv, pp, acc,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -183,7 +185,7 @@ _FORCE_KERNELS = (
 
 
 def compute_sdpd_forces(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, want_virial, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -201,7 +203,8 @@ def compute_sdpd_forces(
             1/d and 1/sqrt(d) (written by ``compute_density``).
         tag: stable particle ids (keys of the pair random numbers).
         frozen: 1 for wall particles (their force is left at zero).
-        start, idx: CSR half Verlet list (``j > i``).
+        start, nbrs: CSR half Verlet list (``j > i``;
+            ``neighbors.verlet.NeighborList.nbrs``).
         colour_start, colour_blocks, block_start, block_particles: the
             coloured blocks of the list (``neighbors.blocks``): one colour at
             a time, its blocks in parallel, so every force is summed in one
@@ -226,7 +229,7 @@ def compute_sdpd_forces(
             ``physics.sdpd_virial``) [force length].
     """
     _FORCE_KERNELS[want_virial](
-        pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx,
+        pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs,
         colour_start, colour_blocks, block_start, block_particles, scatter_f, L,
         dim, le_offset, le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
     )  # fmt: skip

@@ -43,6 +43,7 @@ from ..geometry.segments import (
     row_far_from_region,
     segment_misses_region,
 )
+from ..neighbors.verlet import listed_neighbour
 from .pair_buffers import finish_forces
 from .sdpd_pair import (
     pair_force_parts,
@@ -86,7 +87,7 @@ def _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8):
 
 @njit(inline="always", cache=True)
 def _row_by_part(
-    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, force, region, vir, lo, hi,
 ):  # fmt: skip
     """Row ``i`` with its virial by part: the whole box, or (``region``, a
@@ -111,8 +112,9 @@ def _row_by_part(
     e0 = e1 = e2 = e3 = e4 = e5 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    f_far = nbrs[1][i]
     for k in range(start[i], start[i + 1]):
-        j = idx[k]
+        j, f_far = listed_neighbour(i, k, nbrs[0], nbrs[2], f_far)
         if i_frozen and frozen[j] != 0:
             continue  # wall-wall pair: no force is needed on either end
         dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -187,7 +189,7 @@ def _row_by_part(
 
 @njit(inline="always", cache=True)
 def _row_total(
-    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, force, vir,
 ):  # fmt: skip
     """Row ``i`` with the total virial f_ij (x) r_ij added to ``vir`` (9,)
@@ -199,8 +201,9 @@ def _row_total(
     t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    f_far = nbrs[1][i]
     for k in range(start[i], start[i + 1]):
-        j = idx[k]
+        j, f_far = listed_neighbour(i, k, nbrs[0], nbrs[2], f_far)
         if i_frozen and frozen[j] != 0:
             continue  # wall-wall pair: no force is needed on either end
         dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -235,7 +238,7 @@ def _row_total(
 
 @njit(inline="always", cache=True)
 def _row_grid(
-    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, L,
+    i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, force, lo, hi, width, nb, bins, total, vir,
 ):  # fmt: skip
     """Row ``i`` with its pairs' virial deposited, by part, into the bins of
@@ -252,8 +255,9 @@ def _row_grid(
     t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
+    f_far = nbrs[1][i]
     for k in range(start[i], start[i + 1]):
-        j = idx[k]
+        j, f_far = listed_neighbour(i, k, nbrs[0], nbrs[2], f_far)
         if i_frozen and frozen[j] != 0:
             continue  # wall-wall pair: no force is needed on either end
         dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
@@ -298,7 +302,7 @@ def _row_grid(
 
 @njit(parallel=True, cache=True)
 def forces_whole_box(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -316,13 +320,13 @@ def forces_whole_box(
                 if dim == 2:
                     _row_by_part(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, False, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, False, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
@@ -330,7 +334,7 @@ def forces_whole_box(
 
 @njit(parallel=True, cache=True)
 def forces_total(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -347,13 +351,13 @@ def forces_total(
                 if dim == 2:
                     _row_total(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, virial[b],
                     )  # fmt: skip
                 else:
                     _row_total(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, virial[b],
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
@@ -361,7 +365,7 @@ def forces_total(
 
 @njit(parallel=True, cache=True)
 def forces_region(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -379,13 +383,13 @@ def forces_region(
                 if dim == 2:
                     _row_by_part(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, True, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, True, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
@@ -393,7 +397,7 @@ def forces_region(
 
 @njit(parallel=True, cache=True)
 def forces_grid(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -413,13 +417,13 @@ def forces_grid(
                 if dim == 2:
                     _row_grid(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, lo, hi, width, nb, bins, False, vir,
                     )  # fmt: skip
                 else:
                     _row_grid(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, lo, hi, width, nb, bins, False, vir,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
@@ -427,7 +431,7 @@ def forces_grid(
 
 @njit(parallel=True, cache=True)
 def forces_grid_total(
-    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, idx, colour_start,
+    pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
@@ -449,13 +453,13 @@ def forces_grid_total(
                 if dim == 2:
                     _row_grid(
                         i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, lo, hi, width, nb, bins, True, vir,
                     )  # fmt: skip
                 else:
                     _row_grid(
                         i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-                        frozen, start, idx, L, le_offset, le_dv, pp,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
                         acc, lo, hi, width, nb, bins, True, vir,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
