@@ -276,19 +276,25 @@ def _deposit_image(
     iz1 = 0
     if dim == 3:
         iz0, iz1 = _bin_range(box_lo[2], box_hi[2], lo[2], width[2], nb[2])
+    # segment_fraction bin by bin, with the x and z clips hoisted out of the
+    # y loop (a slab grid along y clips x and z once): max and min are exact,
+    # so the order of the clips leaves every fraction bitwise the same
     for iz in range(iz0, iz1 + 1):
         bz0 = lo[2] + iz * width[2]
         bz1 = lo[2] + (iz + 1) * width[2]
-        for iy in range(iy0, iy1 + 1):
-            by0 = lo[1] + iy * width[1]
-            by1 = lo[1] + (iy + 1) * width[1]
-            for ix in range(ix0, ix1 + 1):
-                bx0 = lo[0] + ix * width[0]
-                bx1 = lo[0] + (ix + 1) * width[0]
-                ell = segment_fraction(
-                    x0, y0, z0, -r[0], -r[1], -r[2], bx0, by0, bz0, bx1, by1,
-                    bz1, dim,
-                )  # fmt: skip
+        for ix in range(ix0, ix1 + 1):
+            bx0 = lo[0] + ix * width[0]
+            bx1 = lo[0] + (ix + 1) * width[0]
+            sx_in, sx_out = _clip_axis(0.0, 1.0, x0, -r[0], bx0, bx1)
+            if dim == 3:
+                sx_in, sx_out = _clip_axis(sx_in, sx_out, z0, -r[2], bz0, bz1)
+            if sx_out <= sx_in:
+                continue  # every fraction of this column is 0
+            for iy in range(iy0, iy1 + 1):
+                by0 = lo[1] + iy * width[1]
+                by1 = lo[1] + (iy + 1) * width[1]
+                s_in, s_out = _clip_axis(sx_in, sx_out, y0, -r[1], by0, by1)
+                ell = max(0.0, s_out - s_in)
                 if ell > 0.0:
                     a = (iz * nb[1] + iy) * nb[0] + ix
                     _add_outer(buf, a, part0, n_f, ell, F, r, dim)
