@@ -40,7 +40,8 @@ sim.run(3)
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 nl = sim.nlist
 print(json.dumps({{"n": n, "peak_rss_bytes": rss, "list_bytes": nl.memory_bytes,
-                   "list_entries_per_particle": int(nl.start[-1]) / n}}))
+                   "list_entries_per_particle": int(nl.start[-1]) / n,
+                   "far_entries_per_particle": int(nl.fstart[-1]) / n}}))
 """
 
 #: (dim, small edge, large edge): N = (edge / 0.2)^dim
