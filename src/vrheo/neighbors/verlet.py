@@ -131,25 +131,26 @@ def fill_neighbors(
 
 
 @njit(inline="always", cache=True)
-def _put(off, far, slot, far_slot, o, j):
-    """List entry ``slot``: the offset ``o = j - i``, or the escape 0 and ``j``
-    in ``far[far_slot]`` when ``o`` does not fit."""
-    if o <= MAX_OFFSET:
-        off[slot] = o
-    else:
-        off[slot] = 0
-        far[far_slot] = j
-
-
-@njit(inline="always", cache=True)
 def _scan(
-    i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
-    off, far, offset, far_offset, n_in, n_far_in, write,
-):  # fmt: skip
-    """Row ``i``'s neighbours j > i within sqrt(rc2): counted, and with
-    ``write`` put into ``off`` (from ``offset``) and ``far`` (from
-    ``far_offset``), those within sqrt(rin2) first (``n_in`` of them, of
-    which ``n_far_in`` far). Returns (entries, far, inside, inside far)."""
+    i,
+    pos,
+    L,
+    dim,
+    le_offset,
+    nc,
+    reach,
+    cell_start,
+    cell_particles,
+    rc2,
+    rin2,
+    off,
+    far,
+    offset,
+    far_offset,
+    n_in,
+    n_far_in,
+    write,
+):
     xi = pos[i, 0]
     yi = pos[i, 1]
     zi = pos[i, 2]
@@ -201,15 +202,21 @@ def _scan(
                     if r2 < rc2:
                         o = j - i
                         inside = r2 < rin2
-                        is_far = o > MAX_OFFSET
                         if write:
                             # inside first: slot c_in; the rest after n_in
                             k = c_in if inside else n_in + count - c_in
-                            kf = f_in if inside else n_far_in + n_far - f_in
-                            _put(off, far, offset + k, far_offset + kf, o, j)
-                        n_far += is_far
-                        f_in += is_far and inside
-                        c_in += inside
+                            if o <= MAX_OFFSET:
+                                off[offset + k] = o
+                            else:
+                                off[offset + k] = 0
+                                kf = f_in if inside else n_far_in + n_far - f_in
+                                far[far_offset + kf] = j
+                        if o > MAX_OFFSET:
+                            n_far += 1
+                            if inside:
+                                f_in += 1
+                        if inside:
+                            c_in += 1
                         count += 1
     return count, n_far, c_in, f_in
 
