@@ -117,27 +117,3 @@ def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
     np.testing.assert_array_equal(seen, nl.idx)
     rows = np.repeat(np.arange(n), nl.counts)
     assert np.all((seen - rows > MAX_OFFSET) == (nl.off[: nl.start[-1]] == 0))
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_rows_list_the_pairs_within_r_cut_first(rng, dim):
-    """Each row holds the pairs within r_cut at build time first, then the
-    skin's, each group in scan order: the pair passes' skip branch is then
-    predictable, and the pairs that add are in the order of a plain scan."""
-    L = np.array([4.0, 3.0, 2.5])
-    n = 400 if dim == 2 else 600
-    pos = random_positions(rng, L, dim, n)
-    nl = NeighborList(L, dim, 0.8, 0.3, n)
-    nl.build(pos)
-    j = nl.idx
-    rows = np.repeat(np.arange(n), nl.counts)
-    d = pos[rows] - pos[j]
-    d -= L * np.round(d / L)
-    outside = (d[:, :dim] ** 2).sum(axis=1) >= 0.8**2
-    assert 0.2 < outside.mean() < 0.8
-    for i in range(n):
-        o = outside[nl.start[i] : nl.start[i + 1]]
-        assert not np.any(o[:-1] & ~o[1:])  # no inside entry after an outside one
-    np.testing.assert_array_equal(
-        nl.in_counts[0], np.bincount(rows[~outside], minlength=n)
-    )

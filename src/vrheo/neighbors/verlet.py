@@ -2,13 +2,7 @@
 
 Half lists in CSR form: particle ``i`` holds every ``j > i`` with
 ``|r_ij| < r_cut + skin`` at build time, in a deterministic order (stencil
-cells in fixed order, particles by index), so each pair is listed once. A
-row lists the pairs within ``r_cut`` at build time first, then those in the
-skin, each group in that order: the pair passes skip the pairs beyond
-``r_cut`` (a branch taken for ~40 % of the 3D entries), and with the
-entries grouped that branch is predictable. Pairs beyond ``r_cut`` add
-nothing, so the order of the pairs that do add is the scan order except
-for the few that cross ``r_cut`` between builds. The
+cells in fixed order, particles by index), so each pair is listed once. The
 pair passes add a pair's share to both ends, running the coloured blocks of
 ``neighbors.blocks`` (built with the list) one colour at a time: no races,
 and results that do not depend on the thread count. The list stays valid
@@ -92,41 +86,33 @@ def listed_neighbour(i, k, off, far, f):
 
 @njit(parallel=True, cache=True)
 def count_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
-    counts, far_counts, in_counts,
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts,
+    far_counts,
 ):  # fmt: skip
-    """Per row ``i``: ``counts[i]`` the j > i within sqrt(rc2);
-    ``far_counts[i]`` how many of them are more than ``MAX_OFFSET`` above
-    ``i``; ``in_counts[i]`` (2, N) how many are within sqrt(rin2), in all
-    and among the far ones (parallel over i)."""
+    """``counts[i]``: the number of j > i within sqrt(rc2); ``far_counts[i]``:
+    how many of them are more than ``MAX_OFFSET`` above ``i`` (parallel over i)."""
     n = pos.shape[0]
     empty_off = np.zeros(0, dtype=np.uint16)
     empty_far = np.zeros(0, dtype=np.int32)
     for i in prange(n):
-        c, cf, ci, cfi = _scan(
+        counts[i], far_counts[i] = _scan(
             i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            rin2, empty_off, empty_far, 0, 0, 0, 0, False,
+            empty_off, empty_far, 0, 0, False,
         )  # fmt: skip
-        counts[i] = c
-        far_counts[i] = cf
-        in_counts[0, i] = ci
-        in_counts[1, i] = cfi
 
 
 @njit(parallel=True, cache=True)
 def fill_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
-    start, off, fstart, far, in_counts,
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start,
+    off, fstart, far,
 ):  # fmt: skip
     """Write the neighbours j > i of i into ``off[start[i]:start[i+1]]`` (and
-    the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring):
-    those within sqrt(rin2) first, each group in scan order."""
+    the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring)."""
     n = pos.shape[0]
     for i in prange(n):
         _scan(
             i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            rin2, off, far, start[i], fstart[i], in_counts[0, i],
-            in_counts[1, i], True,
+            off, far, start[i], fstart[i], True,
         )  # fmt: skip
 
 
@@ -142,13 +128,10 @@ def _scan(
     cell_start,
     cell_particles,
     rc2,
-    rin2,
     off,
     far,
     offset,
     far_offset,
-    n_in,
-    n_far_in,
     write,
 ):
     xi = pos[i, 0]
@@ -167,8 +150,6 @@ def _scan(
     le = le_offset != 0.0
     count = 0
     n_far = 0
-    c_in = 0  # entries within sqrt(rin2), and the far ones among them
-    f_in = 0
     for a in range(nz):
         zc = (cz + oz + a) % nc[2]
         for b in range(ny):
@@ -198,27 +179,18 @@ def _scan(
                         dim,
                         le_offset,
                     )
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 < rc2:
+                    if dx * dx + dy * dy + dz * dz < rc2:
                         o = j - i
-                        inside = r2 < rin2
-                        if write:
-                            # inside first: slot c_in; the rest after n_in
-                            k = c_in if inside else n_in + count - c_in
-                            if o <= MAX_OFFSET:
-                                off[offset + k] = o
-                            else:
-                                off[offset + k] = 0
-                                kf = f_in if inside else n_far_in + n_far - f_in
-                                far[far_offset + kf] = j
-                        if o > MAX_OFFSET:
+                        if o <= MAX_OFFSET:
+                            if write:
+                                off[offset + count] = o
+                        else:
+                            if write:
+                                off[offset + count] = 0
+                                far[far_offset + n_far] = j
                             n_far += 1
-                            if inside:
-                                f_in += 1
-                        if inside:
-                            c_in += 1
                         count += 1
-    return count, n_far, c_in, f_in
+    return count, n_far
 
 
 @njit(cache=True)
@@ -280,7 +252,6 @@ class NeighborList:
         self.blocks = ColouredBlocks(self.L, dim, self.r_list, n, sliding)
         self.counts = np.zeros(n, dtype=np.int32)
         self.far_counts = np.zeros(n, dtype=np.int32)
-        self.in_counts = np.zeros((2, n), dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
         self.fstart = np.zeros(n + 1, dtype=np.int64)
         self.off = np.zeros(max(1, n * capacity), dtype=np.uint16)
@@ -312,13 +283,11 @@ class NeighborList:
         if self.counts.shape[0] != n:
             self.counts = np.zeros(n, dtype=np.int32)
             self.far_counts = np.zeros(n, dtype=np.int32)
-            self.in_counts = np.zeros((2, n), dtype=np.int32)
             self.start = np.zeros(n + 1, dtype=np.int64)
             self.fstart = np.zeros(n + 1, dtype=np.int64)
         self.cells.build(pos)
         c = self.cells
         rc2 = self.r_list * self.r_list
-        rin2 = self.r_cut * self.r_cut
         count_neighbors(
             pos,
             self.L,
@@ -329,10 +298,8 @@ class NeighborList:
             c.cell_start,
             c.cell_particles,
             rc2,
-            rin2,
             self.counts,
             self.far_counts,
-            self.in_counts,
         )
         self.start[0] = 0
         np.cumsum(self.counts, out=self.start[1:])
@@ -359,12 +326,10 @@ class NeighborList:
             c.cell_start,
             c.cell_particles,
             rc2,
-            rin2,
             self.start,
             self.off,
             self.fstart,
             self.far,
-            self.in_counts,
         )
         self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
@@ -412,7 +377,6 @@ class NeighborList:
             + self.fstart.nbytes
             + self.counts.nbytes
             + self.far_counts.nbytes
-            + self.in_counts.nbytes
             + self.pos_ref.nbytes
             + self.cells.cell_of.nbytes
             + self.cells.cell_particles.nbytes
