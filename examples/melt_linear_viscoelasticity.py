@@ -433,7 +433,12 @@ def window(saos_bc: list[dict], saos: list[dict], eta_0: float) -> list[dict]:
     rows = []
     for r in sorted(saos_bc, key=lambda r: r["omega"]):
         w = r["omega"]
-        delta = math.sqrt(2.0 * eta_0 / FLUID["rho0"] / w) / BC_CELL["l"]
+        # a short Green-Kubo run's eta_0 can come out negative (--quick): no depth
+        delta = (
+            math.sqrt(2.0 * eta_0 / FLUID["rho0"] / w) / BC_CELL["l"]
+            if eta_0 > 0.0
+            else None
+        )
         row = {
             "omega": w,
             "penetration_over_core": delta,
