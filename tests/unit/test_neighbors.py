@@ -79,12 +79,13 @@ def test_rebuild_criterion(rng):
 
 @pytest.mark.parametrize("cell_sorted", [False, True])
 def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
-    """100 000 particles: pairs whose ``j - i`` exceeds ``MAX_OFFSET`` go to
-    the int32 ``far`` list (escape 0 in ``off``). The decoded list, and the
-    sequence a compiled pass reads with ``listed_neighbour``, hold exactly
-    the pairs of a periodic k-d tree. Random order puts most pairs far; in
-    cell order (as a simulation keeps its particles) only the pairs across
-    the y faces are."""
+    """100 000 particles in 3D (16-bit lists): pairs whose ``j - i``
+    exceeds ``MAX_OFFSET`` go to the int32 ``far`` list (escape 0 in
+    ``off``). The decoded list, and the sequence a compiled pass reads with
+    ``listed_neighbour``, hold exactly the pairs of a periodic k-d tree.
+    Random order puts most pairs far; in cell order (as a simulation keeps
+    its particles) only the pairs across the z faces are. A 2D list holds
+    ``j`` itself."""
     from numba import njit
     from scipy.spatial import cKDTree
 
@@ -98,17 +99,17 @@ def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
                 j, f = listed_neighbour(i, k, off, far, f)
                 out[k] = j
 
-    L = np.array([64.0, 64.0, 1.0])
+    L = np.array([30.0, 30.0, 30.0])
     n = 100_000
-    pos = random_positions(rng, L, 2, n)
-    nl = NeighborList(L, 2, 0.5, 0.1, n)
+    pos = random_positions(rng, L, 3, n)
+    nl = NeighborList(L, 3, 0.5, 0.1, n)
     if cell_sorted:
         pos = pos[nl.cell_order(pos)]
     nl.build(pos)
     n_far = int(nl.fstart[-1])
     assert n_far > 0 and nl.off.dtype == np.uint16
-    assert n_far < (0.01 if cell_sorted else 0.9) * nl.start[-1]
-    tree = cKDTree(pos[:, :2], boxsize=L[:2])
+    assert n_far < (0.05 if cell_sorted else 0.9) * nl.start[-1]
+    tree = cKDTree(pos, boxsize=L)
     ref = tree.query_pairs(0.6, output_type="ndarray")
     ref = ref[np.lexsort((ref[:, 1], ref[:, 0]))]
     np.testing.assert_array_equal(nl.pairs(), ref)
@@ -117,3 +118,9 @@ def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
     np.testing.assert_array_equal(seen, nl.idx)
     rows = np.repeat(np.arange(n), nl.counts)
     assert np.all((seen - rows > MAX_OFFSET) == (nl.off[: nl.start[-1]] == 0))
+    flat = NeighborList(L, 2, 0.5, 0.1, n)
+    flat.build(pos)
+    assert flat.off.dtype == np.int32 and flat.fstart[-1] == 0
+    seen2 = np.zeros(int(flat.start[-1]), dtype=np.int64)
+    read_rows(flat.start, *flat.nbrs, seen2)
+    np.testing.assert_array_equal(seen2, flat.off[: flat.start[-1]])

@@ -11,9 +11,10 @@ while no particle has moved more than ``skin / 2`` since the build.
 Lees-Edwards boxes pass ``le_offset`` (the x shift of the image above the top
 y face); it is zero for a plain periodic box.
 
-Storage (``NeighborList.nbrs``): the list holds 16-bit offsets ``off[k] = j
-- i`` (1 .. ``MAX_OFFSET``). The particles are sorted in cell order at each
-build, so almost every listed ``j`` is close to ``i`` in index. The few pairs
+Storage (``NeighborList.nbrs``): in 2D ``off[k]`` is ``j`` itself (int32).
+In 3D the list holds 16-bit offsets ``off[k] = j - i`` (1 ..
+``MAX_OFFSET``). The particles are sorted in cell order at each build, so
+almost every listed ``j`` is close to ``i`` in index. The few pairs
 whose offset does not fit (pairs across the periodic faces of the slowest
 cell axis, in large boxes) hold the escape value 0 and their ``j`` in a
 second, int32 list ``far``, row ``i``'s from ``fstart[i]``, in the
@@ -25,7 +26,8 @@ an entry instead of 4 (3D: ~220 entries a particle).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from .blocks import ColouredBlocks
 from .cell_list import CellList, stencil_range
@@ -73,21 +75,40 @@ def minimum_image(xi, yi, zi, xj, yj, zj, L, dim, le_offset):
 MAX_OFFSET = 65535
 
 
-@njit(inline="always", cache=True)
 def listed_neighbour(i, k, off, far, f):
     """Entry ``k`` of row ``i`` of the list ``(off, far)``: ``(j, f')``, where
     ``f`` is the row's next slot in ``far`` (``fstart[i]`` before its first
-    entry) and ``f'`` the next one after this entry."""
-    o = off[k]
-    if o != 0:
-        return np.int64(i) + np.int64(o), f
-    return np.int64(far[f]), f + 1
+    entry) and ``f'`` the next one after this entry. Compiled per layout
+    (``_listed_neighbour_impl``): a 16-bit list decodes ``j = i + off[k]``
+    (escape 0: ``far[f]``), an int32 list holds ``j`` itself."""
+    if off.dtype == np.uint16:
+        o = int(off[k])
+        return (i + o, f) if o != 0 else (int(far[f]), f + 1)
+    return int(off[k]), f
+
+
+@overload(listed_neighbour, inline="always")
+def _listed_neighbour_impl(i, k, off, far, f):
+    if off.dtype == types.uint16:
+
+        def decode(i, k, off, far, f):
+            o = off[k]
+            if o != 0:
+                return np.int64(i) + np.int64(o), f
+            return np.int64(far[f]), f + 1
+
+        return decode
+
+    def plain(i, k, off, far, f):
+        return np.int64(off[k]), f
+
+    return plain
 
 
 @njit(parallel=True, cache=True)
 def count_neighbors(
     pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts,
-    far_counts,
+    far_counts, compact,
 ):  # fmt: skip
     """``counts[i]``: the number of j > i within sqrt(rc2); ``far_counts[i]``:
     how many of them are more than ``MAX_OFFSET`` above ``i`` (parallel over i)."""
@@ -97,14 +118,14 @@ def count_neighbors(
     for i in prange(n):
         counts[i], far_counts[i] = _scan(
             i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            empty_off, empty_far, 0, 0, False,
+            empty_off, empty_far, 0, 0, False, compact,
         )  # fmt: skip
 
 
 @njit(parallel=True, cache=True)
 def fill_neighbors(
     pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start,
-    off, fstart, far,
+    off, fstart, far, compact,
 ):  # fmt: skip
     """Write the neighbours j > i of i into ``off[start[i]:start[i+1]]`` (and
     the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring)."""
@@ -112,7 +133,7 @@ def fill_neighbors(
     for i in prange(n):
         _scan(
             i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            off, far, start[i], fstart[i], True,
+            off, far, start[i], fstart[i], True, compact,
         )  # fmt: skip
 
 
@@ -133,6 +154,7 @@ def _scan(
     offset,
     far_offset,
     write,
+    compact,
 ):
     xi = pos[i, 0]
     yi = pos[i, 1]
@@ -181,7 +203,10 @@ def _scan(
                     )
                     if dx * dx + dy * dy + dz * dz < rc2:
                         o = j - i
-                        if o <= MAX_OFFSET:
+                        if not compact:
+                            if write:
+                                off[offset + count] = j
+                        elif o <= MAX_OFFSET:
                             if write:
                                 off[offset + count] = o
                         else:
@@ -254,7 +279,11 @@ class NeighborList:
         self.far_counts = np.zeros(n, dtype=np.int32)
         self.start = np.zeros(n + 1, dtype=np.int64)
         self.fstart = np.zeros(n + 1, dtype=np.int64)
-        self.off = np.zeros(max(1, n * capacity), dtype=np.uint16)
+        # 16-bit offsets in 3D (~220 entries a particle); 2D (~34) keeps
+        # plain int32 j, where decoding would cost more than it saves
+        self.compact = dim == 3
+        self._off_dtype = np.uint16 if self.compact else np.int32
+        self.off = np.zeros(max(1, n * capacity), dtype=self._off_dtype)
         self.far = np.zeros(16, dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
         self.n_builds = 0
@@ -300,6 +329,7 @@ class NeighborList:
             rc2,
             self.counts,
             self.far_counts,
+            self.compact,
         )
         self.start[0] = 0
         np.cumsum(self.counts, out=self.start[1:])
@@ -309,8 +339,8 @@ class NeighborList:
         if total > self.off.shape[0]:
             # overflow: reallocate with 5% headroom (the counts are exact);
             # the old list goes first, so the two never coexist
-            self.off = np.zeros(0, dtype=np.uint16)
-            self.off = np.zeros(int(total * 1.05) + 16, dtype=np.uint16)
+            self.off = np.zeros(0, dtype=self._off_dtype)
+            self.off = np.zeros(int(total * 1.05) + 16, dtype=self._off_dtype)
             self.n_reallocations += 1
         n_far = int(self.fstart[-1])
         if n_far > self.far.shape[0]:
@@ -330,6 +360,7 @@ class NeighborList:
             self.off,
             self.fstart,
             self.far,
+            self.compact,
         )
         self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
@@ -347,6 +378,8 @@ class NeighborList:
         ``idx[start[i]:start[i+1]]`` row ``i``'s; a copy, for tests and
         analysis)."""
         total = int(self.start[-1])
+        if not self.compact:
+            return self.off[:total].astype(np.int64)
         rows = np.repeat(np.arange(self.counts.shape[0], dtype=np.int64), self.counts)
         o = self.off[:total].astype(np.int64)
         j = rows + o
