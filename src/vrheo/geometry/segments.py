@@ -153,37 +153,18 @@ def row_deep_in_region(x, y, z, lo, hi, dim, h):
     return dim == 2 or (z - h >= lo[2] and z + h < hi[2])
 
 
-@njit(inline="always", cache=True)
-def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
-    """Fraction ``ell`` of the segment ``r_i -> r_i - r_ij`` inside ``[lo, hi)``.
-
-    Sums over the periodic (and Lees-Edwards shifted) images of the segment,
-    so a segment crossing a box face is counted where it physically lies.
-    """
-    xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
-    if inside:
-        if bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim):
-            return 0.0
-        return segment_fraction(
-            x0,
-            y0,
-            z0,
-            -rx,
-            -ry,
-            -rz,
-            lo[0],
-            lo[1],
-            lo[2],
-            hi[0],
-            hi[1],
-            hi[2],
-            dim,
-        )
-    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _region_fraction_images(
+    x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi, xa, xb, ya, yb, za, zb
+):  # fmt: skip
+    """``region_fraction`` of a segment that leaves the box: the sum over its
+    periodic images (a function of its own, not inlined: the rare path,
+    compiled once rather than into every pair loop)."""
+    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, False, L, dim)
     total = 0.0
     for sy in range(sy0, sy1 + 1):
         s_off = sy * le_offset
-        k0, k1 = _x_image_range(xa, xb, s_off, L[0], inside)
+        k0, k1 = _x_image_range(xa, xb, s_off, L[0], False)
         for sz in range(sz0, sz1 + 1):
             for k in range(k0, k1 + 1):
                 shx = k * L[0] + s_off
@@ -211,6 +192,37 @@ def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
                     dim,
                 )
     return total
+
+
+@njit(inline="always", cache=True)
+def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
+    """Fraction ``ell`` of the segment ``r_i -> r_i - r_ij`` inside ``[lo, hi)``.
+
+    Sums over the periodic (and Lees-Edwards shifted) images of the segment,
+    so a segment crossing a box face is counted where it physically lies.
+    """
+    xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
+    if inside:
+        if bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim):
+            return 0.0
+        return segment_fraction(
+            x0,
+            y0,
+            z0,
+            -rx,
+            -ry,
+            -rz,
+            lo[0],
+            lo[1],
+            lo[2],
+            hi[0],
+            hi[1],
+            hi[2],
+            dim,
+        )
+    return _region_fraction_images(
+        x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi, xa, xb, ya, yb, za, zb
+    )
 
 
 @njit(inline="always", cache=True)
@@ -300,6 +312,39 @@ def _deposit_image(
                     _add_outer(buf, a, part0, n_f, ell, F, r, dim)
 
 
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _deposit_images(
+    x0, y0, z0, r, L, dim, le_offset, lo, width, nb, F, part0, n_f, buf,
+    xa, xb, ya, yb, za, zb, inside,
+):  # fmt: skip
+    """``deposit_segment`` over the images of a segment that spans several
+    bins or leaves the box (not inlined: one compiled copy, called from
+    every pair loop that deposits)."""
+    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
+    hix_r = lo[0] + nb[0] * width[0]
+    hiy_r = lo[1] + nb[1] * width[1]
+    hiz_r = lo[2] + nb[2] * width[2]
+    for sy in range(sy0, sy1 + 1):
+        s_off = sy * le_offset
+        k0, k1 = _x_image_range(xa, xb, s_off, L[0], inside)
+        for sz in range(sz0, sz1 + 1):
+            for k in range(k0, k1 + 1):
+                shx = k * L[0] + s_off
+                shy = sy * L[1]
+                shz = sz * L[2]
+                if xb + shx < lo[0] or xa + shx >= hix_r:
+                    continue
+                if yb + shy < lo[1] or ya + shy >= hiy_r:
+                    continue
+                if dim == 3 and (zb + shz < lo[2] or za + shz >= hiz_r):
+                    continue
+                _deposit_image(
+                    x0 + shx, y0 + shy, z0 + shz, r,
+                    (xa + shx, ya + shy, za + shz), (xb + shx, yb + shy, zb + shz),
+                    lo, width, nb, dim, F, part0, n_f, buf,
+                )  # fmt: skip
+
+
 @njit(inline="always", cache=True)
 def deposit_segment(
     x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, width, nb, exact_box, F,
@@ -325,26 +370,7 @@ def deposit_segment(
         if a >= 0:
             _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
             return
-    sy0, sy1, sz0, sz1 = _image_ranges(xa, xb, ya, yb, za, zb, inside, L, dim)
-    hix_r = lo[0] + nb[0] * width[0]
-    hiy_r = lo[1] + nb[1] * width[1]
-    hiz_r = lo[2] + nb[2] * width[2]
-    for sy in range(sy0, sy1 + 1):
-        s_off = sy * le_offset
-        k0, k1 = _x_image_range(xa, xb, s_off, L[0], inside)
-        for sz in range(sz0, sz1 + 1):
-            for k in range(k0, k1 + 1):
-                shx = k * L[0] + s_off
-                shy = sy * L[1]
-                shz = sz * L[2]
-                if xb + shx < lo[0] or xa + shx >= hix_r:
-                    continue
-                if yb + shy < lo[1] or ya + shy >= hiy_r:
-                    continue
-                if dim == 3 and (zb + shz < lo[2] or za + shz >= hiz_r):
-                    continue
-                _deposit_image(
-                    x0 + shx, y0 + shy, z0 + shz, r,
-                    (xa + shx, ya + shy, za + shz), (xb + shx, yb + shy, zb + shz),
-                    lo, width, nb, dim, F, part0, n_f, buf,
-                )  # fmt: skip
+    _deposit_images(
+        x0, y0, z0, r, L, dim, le_offset, lo, width, nb, F, part0, n_f, buf,
+        xa, xb, ya, yb, za, zb, inside,
+    )  # fmt: skip
