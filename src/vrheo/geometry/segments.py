@@ -153,6 +153,15 @@ def row_deep_in_region(x, y, z, lo, hi, dim, h):
     return dim == 2 or (z - h >= lo[2] and z + h < hi[2])
 
 
+@njit(inline="always", cache=True)
+def _fraction_in(x0, y0, z0, rx, ry, rz, lo, hi, dim):
+    """``segment_fraction`` of the segment ``r_i -> r_i - r_ij`` in the box
+    ``[lo, hi)`` (one image, no periodic shift)."""
+    return segment_fraction(
+        x0, y0, z0, -rx, -ry, -rz, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], dim
+    )
+
+
 @njit(cache=True, error_model="numpy", forceinline=True)
 def _region_fraction_images(
     x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi, xa, xb, ya, yb, za, zb
@@ -176,20 +185,8 @@ def _region_fraction_images(
                     continue
                 if dim == 3 and (zb + shz < lo[2] or za + shz >= hi[2]):
                     continue
-                total += segment_fraction(
-                    x0 + shx,
-                    y0 + shy,
-                    z0 + shz,
-                    -rx,
-                    -ry,
-                    -rz,
-                    lo[0],
-                    lo[1],
-                    lo[2],
-                    hi[0],
-                    hi[1],
-                    hi[2],
-                    dim,
+                total += _fraction_in(
+                    x0 + shx, y0 + shy, z0 + shz, rx, ry, rz, lo, hi, dim
                 )
     return total
 
@@ -205,21 +202,7 @@ def region_fraction(x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi):
     if inside:
         if bbox_misses(xa, xb, ya, yb, za, zb, lo, hi, dim):
             return 0.0
-        return segment_fraction(
-            x0,
-            y0,
-            z0,
-            -rx,
-            -ry,
-            -rz,
-            lo[0],
-            lo[1],
-            lo[2],
-            hi[0],
-            hi[1],
-            hi[2],
-            dim,
-        )
+        return _fraction_in(x0, y0, z0, rx, ry, rz, lo, hi, dim)
     return _region_fraction_images(
         x0, y0, z0, rx, ry, rz, L, dim, le_offset, lo, hi, xa, xb, ya, yb, za, zb
     )
