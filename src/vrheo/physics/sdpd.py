@@ -144,22 +144,6 @@ def _row_plain(
     force[i, 2] += fz
 
 
-@njit(cache=True, error_model="numpy", forceinline=True)
-def _block_plain(
-    b, dim, block_start, block_particles, pos, vel, d, P, inv_d, inv_sqrt_d,
-    tag, frozen, start, nbrs, L, le_offset, le_dv, pp, acc,
-):  # fmt: skip
-    """The rows of block ``b`` through ``_row_plain``: a serial function of
-    its own, called once per block by the parallel kernel (Numba's
-    parallel-loop passes scale badly with the size of the loop body; this
-    keeps the compile time of the kernel down at no measurable cost)."""
-    for s in range(block_start[b], block_start[b + 1]):
-        _row_plain(
-            block_particles[s], dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-            frozen, start, nbrs, L, le_offset, le_dv, pp, acc,
-        )  # fmt: skip
-
-
 @njit(parallel=True, cache=True)
 def _forces_plain(
     pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
@@ -174,18 +158,21 @@ def _forces_plain(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_plain(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc,
-                )  # fmt: skip
-            else:
-                _block_plain(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc,
-                )  # fmt: skip
+            # the rows stay in the parallel loop's body in this, the every-step
+            # mode: a serial per-block function (as the virial modes use, for
+            # their compile time) runs this pass 10-16 % slower
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_plain(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc,
+                    )  # fmt: skip
+                else:
+                    _row_plain(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc,
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
 

@@ -300,39 +300,14 @@ def _row_grid(
         _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
 
 
-# -- one block of rows: serial functions of their own, called once per block by
-# the parallel kernels below. Numba's parallel-loop passes scale badly with the
-# size of the loop body; keeping the rows (their pair bodies inlined) out of
-# the prange body cuts the kernels' compile time several-fold, and a call per
-# block (hundreds of rows) costs nothing measurable.
-@njit(cache=True, error_model="numpy", forceinline=True)
-def _block_by_part(
-    b, dim, block_start, block_particles, pos, vel, d, P, inv_d, inv_sqrt_d,
-    tag, frozen, start, nbrs, L, le_offset, le_dv, pp, acc, in_region, vir,
-    lo, hi,
-):  # fmt: skip
-    """The rows of block ``b`` through ``_row_by_part`` (modes 1 and 3)."""
-    for s in range(block_start[b], block_start[b + 1]):
-        _row_by_part(
-            block_particles[s], dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-            frozen, start, nbrs, L, le_offset, le_dv, pp, acc, in_region, vir,
-            lo, hi,
-        )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", forceinline=True)
-def _block_total(
-    b, dim, block_start, block_particles, pos, vel, d, P, inv_d, inv_sqrt_d,
-    tag, frozen, start, nbrs, L, le_offset, le_dv, pp, acc, vir,
-):  # fmt: skip
-    """The rows of block ``b`` through ``_row_total`` (mode 2)."""
-    for s in range(block_start[b], block_start[b + 1]):
-        _row_total(
-            block_particles[s], dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-            frozen, start, nbrs, L, le_offset, le_dv, pp, acc, vir,
-        )  # fmt: skip
-
-
+# -- the rows of a block of the grid modes (4, 5): a serial function of its
+# own, called once per block by the parallel kernels. Numba's parallel-loop
+# passes scale badly with the size of the loop body, and the grid rows (with
+# the segment deposition) are the largest: out of the prange body the grid
+# kernel compiles in 35 s instead of 97 s. The price is speed: a serial
+# function, even inlined by LLVM, runs the rows slower than the parallel
+# body does (measured 10-20 % on the plain, total and by-part passes, which
+# therefore keep their rows in the loop body; docs/performance.md).
 @njit(cache=True, error_model="numpy", forceinline=True)
 def _block_grid(
     b, dim, block_start, block_particles, pos, vel, d, P, inv_d, inv_sqrt_d,
@@ -363,18 +338,22 @@ def forces_whole_box(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_by_part(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, False, virial[b], lo, hi,
-                )  # fmt: skip
-            else:
-                _block_by_part(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, False, virial[b], lo, hi,
-                )  # fmt: skip
+            # rows in the loop body, as in the plain pass (the per-block
+            # function of the grid modes runs this pass ~20 % slower)
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_by_part(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, False,
+                        virial[b], lo, hi,
+                    )  # fmt: skip
+                else:
+                    _row_by_part(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, False,
+                        virial[b], lo, hi,
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
 
@@ -392,18 +371,20 @@ def forces_total(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_total(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, virial[b],
-                )  # fmt: skip
-            else:
-                _block_total(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, virial[b],
-                )  # fmt: skip
+            # rows in the loop body, as in the plain pass: the every-step mode
+            # of Green-Kubo runs (physics.sdpd._forces_plain)
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_total(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, virial[b],
+                    )  # fmt: skip
+                else:
+                    _row_total(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, virial[b],
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
 
@@ -422,18 +403,22 @@ def forces_region(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_by_part(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, True, virial[b], lo, hi,
-                )  # fmt: skip
-            else:
-                _block_by_part(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, True, virial[b], lo, hi,
-                )  # fmt: skip
+            # rows in the loop body, as in the plain pass (the per-block
+            # function of the grid modes runs this pass ~20 % slower)
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_by_part(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, True,
+                        virial[b], lo, hi,
+                    )  # fmt: skip
+                else:
+                    _row_by_part(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
+                        start, nbrs, L, le_offset, le_dv, pp, acc, True,
+                        virial[b], lo, hi,
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
 
