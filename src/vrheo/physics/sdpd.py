@@ -158,9 +158,10 @@ def _forces_plain(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            # the rows stay in the parallel loop's body in this, the every-step
-            # mode: a serial per-block function (as the virial modes use, for
-            # their compile time) runs this pass 10-16 % slower
+            # the rows stay in the parallel loop's body (in every force
+            # kernel): moved to a serial per-block function, even one LLVM
+            # inlines, they compiled 2-3x faster but ran 10-16 % slower here
+            # and 40-60 % slower in the grid modes (docs/performance.md)
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:

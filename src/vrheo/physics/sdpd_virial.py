@@ -300,29 +300,6 @@ def _row_grid(
         _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
 
 
-# -- the rows of a block of the grid modes (4, 5): a serial function of its
-# own, called once per block by the parallel kernels. Numba's parallel-loop
-# passes scale badly with the size of the loop body, and the grid rows (with
-# the segment deposition) are the largest: out of the prange body the grid
-# kernel compiles in 35 s instead of 97 s. The price is speed: a serial
-# function, even inlined by LLVM, runs the rows slower than the parallel
-# body does (measured 10-20 % on the plain, total and by-part passes, which
-# therefore keep their rows in the loop body; docs/performance.md).
-@njit(cache=True, error_model="numpy", forceinline=True)
-def _block_grid(
-    b, dim, block_start, block_particles, pos, vel, d, P, inv_d, inv_sqrt_d,
-    tag, frozen, start, nbrs, L, le_offset, le_dv, pp, acc, lo, hi, width, nb,
-    bins, total, vir,
-):  # fmt: skip
-    """The rows of block ``b`` through ``_row_grid`` (modes 4 and 5)."""
-    for s in range(block_start[b], block_start[b + 1]):
-        _row_grid(
-            block_particles[s], dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
-            frozen, start, nbrs, L, le_offset, le_dv, pp, acc, lo, hi, width,
-            nb, bins, total, vir,
-        )  # fmt: skip
-
-
 @njit(parallel=True, cache=True)
 def forces_whole_box(
     pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, colour_start,
@@ -338,21 +315,19 @@ def forces_whole_box(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            # rows in the loop body, as in the plain pass (the per-block
-            # function of the grid modes runs this pass ~20 % slower)
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _row_by_part(
-                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, False,
-                        virial[b], lo, hi,
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, False, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
-                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, False,
-                        virial[b], lo, hi,
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, False, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -371,19 +346,19 @@ def forces_total(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            # rows in the loop body, as in the plain pass: the every-step mode
-            # of Green-Kubo runs (physics.sdpd._forces_plain)
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _row_total(
-                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, virial[b],
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, virial[b],
                     )  # fmt: skip
                 else:
                     _row_total(
-                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, virial[b],
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, virial[b],
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -403,21 +378,19 @@ def forces_region(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            # rows in the loop body, as in the plain pass (the per-block
-            # function of the grid modes runs this pass ~20 % slower)
             for s in range(block_start[b], block_start[b + 1]):
                 i = block_particles[s]
                 if dim == 2:
                     _row_by_part(
-                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, True,
-                        virial[b], lo, hi,
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, True, virial[b], lo, hi,
                     )  # fmt: skip
                 else:
                     _row_by_part(
-                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen,
-                        start, nbrs, L, le_offset, le_dv, pp, acc, True,
-                        virial[b], lo, hi,
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, True, virial[b], lo, hi,
                     )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
@@ -437,18 +410,22 @@ def forces_grid(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_grid(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, lo, hi, width, nb, bin_buf[b], False, virial[b],
-                )  # fmt: skip
-            else:
-                _block_grid(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, lo, hi, width, nb, bin_buf[b], False, virial[b],
-                )  # fmt: skip
+            bins = bin_buf[b]
+            vir = virial[b]
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_grid(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, False, vir,
+                    )  # fmt: skip
+                else:
+                    _row_grid(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, False, vir,
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
 
 
@@ -469,16 +446,20 @@ def forces_grid_total(
         for t in prange(colour_start[c], colour_start[c + 1]):
             b = colour_blocks[t]
             acc = scatter_f[b] if private else force
-            if dim == 2:
-                _block_grid(
-                    b, 2, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, lo, hi, width, nb, bin_buf[b], True, virial[b],
-                )  # fmt: skip
-            else:
-                _block_grid(
-                    b, 3, block_start, block_particles, pos, vel, d, P, inv_d,
-                    inv_sqrt_d, tag, frozen, start, nbrs, L, le_offset, le_dv,
-                    pp, acc, lo, hi, width, nb, bin_buf[b], True, virial[b],
-                )  # fmt: skip
+            bins = bin_buf[b]
+            vir = virial[b]
+            for s in range(block_start[b], block_start[b + 1]):
+                i = block_particles[s]
+                if dim == 2:
+                    _row_grid(
+                        i, 2, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, True, vir,
+                    )  # fmt: skip
+                else:
+                    _row_grid(
+                        i, 3, pos, vel, d, P, inv_d, inv_sqrt_d, tag,
+                        frozen, start, nbrs, L, le_offset, le_dv, pp,
+                        acc, lo, hi, width, nb, bins, True, vir,
+                    )  # fmt: skip
     finish_forces(scatter_f, force, frozen)
