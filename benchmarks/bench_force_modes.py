@@ -31,28 +31,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bench_interleaved import PAPER_FLUID_CHILD
+
 HERE = Path(__file__).resolve().parent
-CHILD = r"""
-import json, os, time
-import vrheo as vr
+CHILD = (
+    PAPER_FLUID_CHILD
+    + r"""
+import os
 from vrheo.measure.stress import BinGrid
-
-def make(dim, edge):
-    box = vr.Box((edge,) * dim)
-    pos = vr.lattice_positions(box, 0.2)
-    n = pos.shape[0]
-    m = box.volume / n
-    st = vr.State(box, pos, vr.maxwell_boltzmann(n, dim, 1.0, m, 1), mass=m)
-    fluid = vr.SDPDFluid(dim=dim, h=0.8, eta=3.0, c=80.0, kT=1.0)
-    return vr.Simulation(st, fluid, dt=1e-4, seed=1)
-
-def best(f, reps):
-    b = float("inf")
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        f()
-        b = min(b, time.perf_counter() - t0)
-    return b
 
 only_grid = os.environ.get("BENCH_ONLY_GRID") == "1"
 out = {}
@@ -75,6 +61,7 @@ for dim, edge in ((2, 20.0), (3, 6.2)):
         out[f"{dim}D_mode{mode}_ms"] = 1e3 * best(lambda: sim.compute_forces(True), 20)
 print(json.dumps(out))
 """
+)
 
 
 def child(src: Path, only_grid: bool) -> dict[str, float]:

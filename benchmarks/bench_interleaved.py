@@ -26,10 +26,11 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-CHILD = r"""
+#: the child processes' set-up, shared with bench_force_modes.py: the paper
+#: fluid on a lattice at rest, dt = 1e-4, and the fastest of repeated calls
+PAPER_FLUID_CHILD = r"""
 import json, time
 import vrheo as vr
-from vrheo.measure.stress import StressSampler
 
 def make(dim, edge):
     box = vr.Box((edge,) * dim)
@@ -47,6 +48,11 @@ def best(f, reps=12):
         f()
         b = min(b, time.perf_counter() - t0)
     return b
+"""
+CHILD = (
+    PAPER_FLUID_CHILD
+    + r"""
+from vrheo.measure.stress import StressSampler
 
 out = {}
 for dim, edge, steps, long in ((2, 20.0, 20, 300), (3, 6.2, 4, 60)):
@@ -65,6 +71,7 @@ for dim, edge, steps, long in ((2, 20.0, 20, 300), (3, 6.2, 4, 60)):
     out[f"{dim}D_core_sample_fraction_of_step"] = best(lambda: s(sim)) / t
 print(json.dumps(out))
 """
+)
 
 
 def child(src: Path, threads: int) -> dict[str, float]:
