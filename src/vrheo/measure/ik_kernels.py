@@ -231,59 +231,6 @@ def one_bin_pair_virial_rows(
             )  # fmt: skip
 
 
-@njit(inline="always", cache=True)
-def _bin_row(
-    i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
-    dim, le_offset, le_dv, pp, lo, hi, width, nb, exact_box, bc,
-):  # fmt: skip
-    """Row ``i`` of ``bin_ik_stress``: its pairs ``j > i`` deposited into the
-    chunk's bins ``bc``."""
-    x0 = pos[i, 0]
-    y0 = pos[i, 1]
-    z0 = pos[i, 2]
-    row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
-    f_far = nbrs[1][i]
-    for kk in range(start[i], start[i + 1]):
-        j, f_far = listed_neighbour(i, kk, nbrs[0], nbrs[2], f_far)
-        if j <= i or (frozen[i] != 0 and frozen[j] != 0):
-            continue
-        dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
-        if r2 >= pp.h2:
-            continue
-        # cheap reject of segments that miss the grid entirely
-        if not exact_box and segment_misses_region(
-            x0, y0, z0, dx, dy, dz, L, dim, lo, hi
-        ):
-            continue
-        f = _pair_parts(
-            row, j, dx, dy, dz, cr, r2, vel_pred, d, P, inv_d, inv_sqrt_d, tag,
-            dim, le_dv, pp,
-        )  # fmt: skip
-        deposit_segment(
-            x0, y0, z0, dx, dy, dz, L, dim, le_offset, lo, width, nb, exact_box,
-            f, PART_CONSERVATIVE, 3, bc,
-        )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", forceinline=True)
-def _bin_chunk(
-    i0, i1, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs,
-    L, dim, le_offset, le_dv, pp, lo, hi, width, nb, exact_box, h, bc,
-):  # fmt: skip
-    """Rows ``i0 <= i < i1`` of ``bin_ik_stress`` into the chunk's bins ``bc``:
-    a serial function of its own, called once per chunk (Numba's parallel-loop
-    passes scale badly with the size of the loop body)."""
-    for i in range(i0, i1):
-        if not exact_box and row_far_from_region(
-            pos[i, 0], pos[i, 1], pos[i, 2], lo, hi, L, dim, le_offset, h
-        ):
-            continue
-        _bin_row(
-            i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs,
-            L, dim, le_offset, le_dv, pp, lo, hi, width, nb, exact_box, bc,
-        )  # fmt: skip
-
-
 @njit(parallel=True, cache=True, error_model="numpy")
 def bin_ik_stress(
     pos,
@@ -339,11 +286,37 @@ def bin_ik_stress(
     for c in prange(n_chunks):
         i0 = (c * n) // n_chunks
         i1 = ((c + 1) * n) // n_chunks
-        _bin_chunk(
-            i0, i1, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag, frozen, start,
-            nbrs, L, dim, le_offset, le_dv, pp, lo, hi, width, nb, exact_box, h,
-            buf[c],
-        )  # fmt: skip
+        bc = buf[c]
+        for i in range(i0, i1):
+            x0 = pos[i, 0]
+            y0 = pos[i, 1]
+            z0 = pos[i, 2]
+            if not exact_box and row_far_from_region(
+                x0, y0, z0, lo, hi, L, dim, le_offset, h
+            ):
+                continue
+            row = pair_row(i, pos, vel_pred, d, P, inv_d, inv_sqrt_d, tag)
+            f_far = nbrs[1][i]
+            for kk in range(start[i], start[i + 1]):
+                j, f_far = listed_neighbour(i, kk, nbrs[0], nbrs[2], f_far)
+                if j <= i or (frozen[i] != 0 and frozen[j] != 0):
+                    continue
+                dx, dy, dz, cr, r2 = pair_separation(row, j, pos, L, dim, le_offset)
+                if r2 >= pp.h2:
+                    continue
+                # cheap reject of segments that miss the grid entirely
+                if not exact_box and segment_misses_region(
+                    x0, y0, z0, dx, dy, dz, L, dim, lo, hi
+                ):
+                    continue
+                f = _pair_parts(
+                    row, j, dx, dy, dz, cr, r2, vel_pred, d, P, inv_d,
+                    inv_sqrt_d, tag, dim, le_dv, pp,
+                )  # fmt: skip
+                deposit_segment(
+                    x0, y0, z0, dx, dy, dz, L, dim, le_offset, lo, width, nb,
+                    exact_box, f, PART_CONSERVATIVE, 3, bc,
+                )  # fmt: skip
     for a_ in range(n_bins):
         for p in range(PART_CONSERVATIVE, PART_RANDOM + 1):
             for al in range(3):
