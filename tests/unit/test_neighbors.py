@@ -124,3 +124,55 @@ def test_list_beyond_16_bit_offsets_equals_a_kd_tree(rng, cell_sorted):
     seen2 = np.zeros(int(flat.start[-1]), dtype=np.int64)
     read_rows(flat.start, *flat.nbrs, seen2)
     np.testing.assert_array_equal(seen2, flat.off[: flat.start[-1]])
+
+
+def _same_list(a, b):
+    """Two builds hold the same list, entry for entry, in the same order."""
+    np.testing.assert_array_equal(a.start, b.start)
+    np.testing.assert_array_equal(a.fstart, b.fstart)
+    np.testing.assert_array_equal(a.off[: a.start[-1]], b.off[: b.start[-1]])
+    np.testing.assert_array_equal(a.far[: a.fstart[-1]], b.far[: b.fstart[-1]])
+
+
+@pytest.mark.parametrize(
+    ("dim", "edges", "n", "offset"),
+    [
+        (2, (9.0, 7.0, 1.0), 3000, 0.0),
+        (2, (9.0, 7.0, 1.0), 3000, 2.3),  # Lees-Edwards
+        (3, (26.0, 26.0, 26.0), 70_000, 0.0),  # 16-bit list with far entries
+    ],
+)
+def test_one_pass_build_equals_the_two_pass_build(rng, dim, edges, n, offset):
+    """A rebuild writes each chunk of rows into a region sized from the last
+    build and moves the chunks together (one pass over the pairs); the first
+    build, or one where a chunk outgrew its region, counts and then writes
+    (two passes). Both give the same list, entry for entry."""
+    L = np.array(edges)
+    rc = 0.8 if dim == 2 else 0.5
+    pos0 = random_positions(rng, L, dim, n)
+    nl = NeighborList(L, dim, rc, 0.1, n)
+    pos0 = pos0[nl.cell_order(pos0)]
+    nl.build(pos0, le_offset=offset)
+    assert nl.n_second_passes == 1  # the first build has no sizes to go by
+    pos1 = pos0 + rng.uniform(-0.05, 0.05, pos0.shape) * (np.arange(3) < dim)
+    pos1 %= L
+    nl.build(pos1, le_offset=offset)
+    assert nl.n_second_passes == 1  # the same density: one pass
+    fresh = NeighborList(L, dim, rc, 0.1, n)
+    fresh.build(pos1, le_offset=offset)
+    _same_list(nl, fresh)
+    if dim == 3:
+        assert nl.fstart[-1] > 0
+    # crowd a quarter of the particles into a corner: their chunks outgrow
+    # their regions and the build takes the second pass
+    pos2 = pos1.copy()
+    crowd = slice(0, n // 4)
+    pos2[crowd, :dim] = pos2[crowd, :dim] * 0.5
+    nl.build(pos2, le_offset=offset)
+    assert nl.n_second_passes == 2
+    fresh = NeighborList(L, dim, rc, 0.1, n)
+    fresh.build(pos2, le_offset=offset)
+    _same_list(nl, fresh)
+    if dim == 2:
+        ref = brute_force_pairs(pos2, L, dim, rc + 0.1, le_offset=offset)
+        np.testing.assert_array_equal(nl.pairs(), ref)

@@ -21,6 +21,13 @@ second, int32 list ``far``, row ``i``'s from ``fstart[i]``, in the
 list's order. A pair pass reads them with ``listed_neighbour`` and sees the
 same ``j`` sequence as a plain int32 list, so sums keep their order: 2 bytes
 an entry instead of 4 (3D: ~220 entries a particle).
+
+Build: one pass over the pairs. The rows are cut into chunks of consecutive
+particles; each chunk writes its rows one after the other into a region of
+the list sized from its entries at the previous build, and the chunks are
+then moved together. Only a chunk that outgrew its region (the first build, a
+local density change) costs a second pass, which writes every row at the
+place its count gives. The list does not depend on the chunks.
 """
 
 from __future__ import annotations
@@ -105,21 +112,62 @@ def _listed_neighbour_impl(i, k, off, far, f):
     return plain
 
 
+#: headroom of a build chunk's region over its previous build's entries
+CHUNK_HEADROOM = 0.05
+
+
+def build_chunk_rows(n: int) -> int:
+    """Rows per build chunk: ~32 chunks (the parallel width of the one-pass
+    build), 64 to 512 rows each. Any value gives the same list."""
+    return max(64, min(512, -(-n // 32)))
+
+
 @njit(parallel=True, cache=True)
-def count_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, counts,
-    far_counts, compact,
+def scan_into_chunks(
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
+    chunk_rows, chunk_base, far_base, off, far, counts, far_counts, compact,
 ):  # fmt: skip
-    """``counts[i]``: the number of j > i within sqrt(rc2); ``far_counts[i]``:
-    how many of them are more than ``MAX_OFFSET`` above ``i`` (parallel over i)."""
+    """One pass over the rows: chunk ``c`` (rows ``c chunk_rows`` on) writes
+    its rows one after the other into ``off[chunk_base[c]:chunk_base[c+1]]``
+    (its far entries into ``far[far_base[c]:far_base[c+1]]``) and sets
+    ``counts``, ``far_counts`` of every row, also past a full region.
+    Returns the number of chunks whose entries did not fit (parallel over
+    chunks)."""
     n = pos.shape[0]
-    empty_off = np.zeros(0, dtype=np.uint16)
-    empty_far = np.zeros(0, dtype=np.int32)
-    for i in prange(n):
-        counts[i], far_counts[i] = _scan(
-            i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            empty_off, empty_far, 0, 0, False, compact,
-        )  # fmt: skip
+    n_chunks = chunk_base.shape[0] - 1
+    full = np.zeros(n_chunks, dtype=np.int64)
+    for c in prange(n_chunks):
+        cur = chunk_base[c]
+        fcur = far_base[c]
+        for i in range(c * chunk_rows, min(n, (c + 1) * chunk_rows)):
+            k, f = _scan(
+                i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles,
+                rc2, off, far, cur, fcur, chunk_base[c + 1], far_base[c + 1],
+                compact,
+            )  # fmt: skip
+            counts[i] = k
+            far_counts[i] = f
+            cur += k
+            fcur += f
+        if cur > chunk_base[c + 1] or fcur > far_base[c + 1]:
+            full[c] = 1
+    return full.sum()
+
+
+@njit(cache=True)
+def compact_chunks(arr, chunk_base, row_start, chunk_rows):
+    """Move chunk ``c``'s entries from ``arr[chunk_base[c]:]`` to their rows'
+    place ``arr[row_start[c chunk_rows]:]``, chunks in order (serial: a chunk
+    moves to lower addresses, over the region of the one before it, which
+    has moved already; requires that every chunk fitted its region)."""
+    n = row_start.shape[0] - 1
+    for c in range(chunk_base.shape[0] - 1):
+        lo = row_start[c * chunk_rows]
+        hi = row_start[min(n, (c + 1) * chunk_rows)]
+        src = chunk_base[c]
+        if src != lo:
+            for k in range(hi - lo):
+                arr[lo + k] = arr[src + k]
 
 
 @njit(parallel=True, cache=True)
@@ -133,29 +181,18 @@ def fill_neighbors(
     for i in prange(n):
         _scan(
             i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            off, far, start[i], fstart[i], True, compact,
+            off, far, start[i], fstart[i], start[i + 1], fstart[i + 1], compact,
         )  # fmt: skip
 
 
 @njit(inline="always", cache=True)
 def _scan(
-    i,
-    pos,
-    L,
-    dim,
-    le_offset,
-    nc,
-    reach,
-    cell_start,
-    cell_particles,
-    rc2,
-    off,
-    far,
-    offset,
-    far_offset,
-    write,
-    compact,
-):
+    i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, off,
+    far, offset, far_offset, limit, far_limit, compact,
+):  # fmt: skip
+    """Row ``i``: the listed ``j > i`` written from ``off[offset]`` (far
+    ones from ``far[far_offset]``), entries at or past ``limit``
+    (``far_limit``) counted but not written. Returns ``(count, n_far)``."""
     xi = pos[i, 0]
     yi = pos[i, 1]
     zi = pos[i, 2]
@@ -203,15 +240,17 @@ def _scan(
                     )
                     if dx * dx + dy * dy + dz * dz < rc2:
                         o = j - i
+                        at = offset + count
                         if not compact:
-                            if write:
-                                off[offset + count] = j
+                            if at < limit:
+                                off[at] = j
                         elif o <= MAX_OFFSET:
-                            if write:
-                                off[offset + count] = o
+                            if at < limit:
+                                off[at] = o
                         else:
-                            if write:
-                                off[offset + count] = 0
+                            if at < limit:
+                                off[at] = 0
+                            if far_offset + n_far < far_limit:
                                 far[far_offset + n_far] = j
                             n_far += 1
                         count += 1
@@ -283,11 +322,19 @@ class NeighborList:
         # plain int32 j, where decoding would cost more than it saves
         self.compact = dim == 3
         self._off_dtype = np.uint16 if self.compact else np.int32
+        self.capacity = int(capacity)
         self.off = np.zeros(max(1, n * capacity), dtype=self._off_dtype)
         self.far = np.zeros(16, dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
+        # rows per build chunk and each chunk's entries at the last build
+        # (set for the particle count at its first build)
+        self._chunked_n = -1
+        self._chunk_rows = 1
+        self._chunk_entries = np.zeros(0, dtype=np.int64)
+        self._chunk_far = np.zeros(0, dtype=np.int64)
         self.n_builds = 0
         self.n_reallocations = 0
+        self.n_second_passes = 0
 
     def needs_rebuild(self, pos: np.ndarray, extra: float = 0.0) -> bool:
         """True when some particle moved more than skin/2 since the build.
@@ -307,26 +354,46 @@ class NeighborList:
         return self.sort_cells.cell_particles.copy()
 
     def build(self, pos: np.ndarray, le_offset: float = 0.0) -> None:
-        """Rebuild the list for positions ``pos`` (N,3)."""
+        """Rebuild the list for positions ``pos`` (N,3).
+
+        One pass over the rows in chunks (``scan_into_chunks``), each writing
+        into a region of the list sized from its entries at the previous
+        build (``CHUNK_HEADROOM`` more), then the chunks moved together
+        (``compact_chunks``). A chunk that outgrew its region (the first
+        build, a density change) sends the build to a second pass that writes
+        every row at its counted place (``fill_neighbors``). Either way the
+        list is the same, entry for entry.
+        """
         n = pos.shape[0]
         if self.counts.shape[0] != n:
             self.counts = np.zeros(n, dtype=np.int32)
             self.far_counts = np.zeros(n, dtype=np.int32)
             self.start = np.zeros(n + 1, dtype=np.int64)
             self.fstart = np.zeros(n + 1, dtype=np.int64)
+        if self._chunked_n != n:
+            self._chunked_n = n
+            self._chunk_rows = build_chunk_rows(n)
+            n_chunks = -(-n // self._chunk_rows)
+            rows = np.full(n_chunks, self._chunk_rows, dtype=np.int64)
+            rows[-1] = n - (n_chunks - 1) * self._chunk_rows
+            self._chunk_entries = rows * self.capacity
+            self._chunk_far = np.zeros(n_chunks, dtype=np.int64)
         self.cells.build(pos)
         c = self.cells
         rc2 = self.r_list * self.r_list
-        count_neighbors(
-            pos,
-            self.L,
-            self.dim,
-            le_offset,
-            c.nc,
-            c.reach,
-            c.cell_start,
-            c.cell_particles,
-            rc2,
+        chunk_base = _regions(self._chunk_entries, CHUNK_HEADROOM, 64)
+        far_base = _regions(self._chunk_far, CHUNK_HEADROOM, 16)
+        self._grow("off", int(chunk_base[-1]))
+        self._grow("far", int(far_base[-1]))
+        args = (pos, self.L, self.dim, le_offset, c.nc, c.reach, c.cell_start)
+        args += (c.cell_particles, rc2)
+        n_full = scan_into_chunks(
+            *args,
+            self._chunk_rows,
+            chunk_base,
+            far_base,
+            self.off,
+            self.far,
             self.counts,
             self.far_counts,
             self.compact,
@@ -335,36 +402,37 @@ class NeighborList:
         np.cumsum(self.counts, out=self.start[1:])
         self.fstart[0] = 0
         np.cumsum(self.far_counts, out=self.fstart[1:])
-        total = int(self.start[-1])
-        if total > self.off.shape[0]:
-            # overflow: reallocate with 5% headroom (the counts are exact);
-            # the old list goes first, so the two never coexist
-            self.off = np.zeros(0, dtype=self._off_dtype)
-            self.off = np.zeros(int(total * 1.05) + 16, dtype=self._off_dtype)
-            self.n_reallocations += 1
-        n_far = int(self.fstart[-1])
-        if n_far > self.far.shape[0]:
-            self.far = np.zeros(0, dtype=np.int32)
-            self.far = np.zeros(int(n_far * 1.05) + 16, dtype=np.int32)
-        fill_neighbors(
-            pos,
-            self.L,
-            self.dim,
-            le_offset,
-            c.nc,
-            c.reach,
-            c.cell_start,
-            c.cell_particles,
-            rc2,
-            self.start,
-            self.off,
-            self.fstart,
-            self.far,
-            self.compact,
-        )
+        if n_full == 0:
+            compact_chunks(self.off, chunk_base, self.start, self._chunk_rows)
+            compact_chunks(self.far, far_base, self.fstart, self._chunk_rows)
+        else:
+            # a chunk outgrew its region: write every row at its place
+            total, n_far = int(self.start[-1]), int(self.fstart[-1])
+            if total > self.off.shape[0]:
+                self.n_reallocations += 1
+            self._grow("off", int(total * 1.05) + 16)
+            self._grow("far", int(n_far * 1.05) + 16)
+            fill_neighbors(
+                *args, self.start, self.off, self.fstart, self.far, self.compact
+            )
+            self.n_second_passes += 1
+        bounds = np.minimum(np.arange(0, n + self._chunk_rows, self._chunk_rows), n)
+        self._chunk_entries = np.diff(self.start[bounds])
+        self._chunk_far = np.diff(self.fstart[bounds])
         self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
         self.n_builds += 1
+
+    def _grow(self, name: str, size: int) -> None:
+        """Give the array attribute ``name`` at least ``size`` entries: a new
+        zeroed one when it is shorter, the old one freed first so that the
+        two never coexist."""
+        arr = getattr(self, name)
+        if size > arr.shape[0]:
+            dtype = arr.dtype
+            setattr(self, name, np.zeros(0, dtype=dtype))
+            del arr
+            setattr(self, name, np.zeros(size, dtype=dtype))
 
     @property
     def nbrs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -418,3 +486,12 @@ class NeighborList:
             + self.sort_cells.cell_particles.nbytes
             + self.blocks.memory_bytes
         )
+
+
+def _regions(entries: np.ndarray, headroom: float, spare: int) -> np.ndarray:
+    """Region bounds (n_chunks + 1,) for chunks expected to hold ``entries``:
+    each ``headroom`` larger plus ``spare``."""
+    size = np.ceil(entries * (1.0 + headroom)).astype(np.int64) + spare
+    base = np.zeros(entries.shape[0] + 1, dtype=np.int64)
+    np.cumsum(size, out=base[1:])
+    return base
