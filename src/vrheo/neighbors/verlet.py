@@ -22,10 +22,11 @@ list's order. A pair pass reads them with ``listed_neighbour`` and sees the
 same ``j`` sequence as a plain int32 list, so sums keep their order: 2 bytes
 an entry instead of 4 (3D: ~220 entries a particle).
 
-Build: one pass over the pairs. The rows are cut into chunks of consecutive
-particles; each chunk writes its rows one after the other into a region of
-the list sized from its entries at the previous build, and the chunks are
-then moved together. Only a chunk that outgrew its region (the first build, a
+Build: one pass over the pairs. The rows are cut into chunks, groups of whole
+cells of the cell order (the same regions of space at every build); each
+chunk writes its rows one after the other into a region of the list sized
+from its entries at the previous build, and the chunks are then moved
+together. Only a chunk that outgrew its region (the first build, a
 local density change) costs a second pass, which writes every row at the
 place its count gives. The list does not depend on the chunks.
 """
@@ -112,14 +113,11 @@ def _listed_neighbour_impl(i, k, off, far, f):
     return plain
 
 
-#: headroom of a build chunk's region over its previous build's entries
-CHUNK_HEADROOM = 0.05
+#: headroom of a build chunk's region over its expected entries
+CHUNK_HEADROOM = 0.08
 
-
-def build_chunk_rows(n: int) -> int:
-    """Rows per build chunk: ~32 chunks (the parallel width of the one-pass
-    build), 64 to 512 rows each. Any value gives the same list."""
-    return max(64, min(512, -(-n // 32)))
+#: build chunks: about this many (the parallel width of the one-pass build)
+BUILD_CHUNKS = 32
 
 
 @njit(parallel=True, cache=True)
@@ -127,19 +125,18 @@ def scan_into_chunks(
     pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
     chunk_rows, chunk_base, far_base, off, far, counts, far_counts, compact,
 ):  # fmt: skip
-    """One pass over the rows: chunk ``c`` (rows ``c chunk_rows`` on) writes
-    its rows one after the other into ``off[chunk_base[c]:chunk_base[c+1]]``
-    (its far entries into ``far[far_base[c]:far_base[c+1]]``) and sets
-    ``counts``, ``far_counts`` of every row, also past a full region.
-    Returns the number of chunks whose entries did not fit (parallel over
-    chunks)."""
-    n = pos.shape[0]
+    """One pass over the rows: chunk ``c`` (rows ``chunk_rows[c]`` to
+    ``chunk_rows[c+1]``) writes its rows one after the other into
+    ``off[chunk_base[c]:chunk_base[c+1]]`` (its far entries into
+    ``far[far_base[c]:far_base[c+1]]``) and sets ``counts``, ``far_counts``
+    of every row, also past a full region. Returns the number of chunks whose
+    entries did not fit (parallel over chunks)."""
     n_chunks = chunk_base.shape[0] - 1
     full = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
         cur = chunk_base[c]
         fcur = far_base[c]
-        for i in range(c * chunk_rows, min(n, (c + 1) * chunk_rows)):
+        for i in range(chunk_rows[c], chunk_rows[c + 1]):
             k, f = _scan(
                 i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles,
                 rc2, off, far, cur, fcur, chunk_base[c + 1], far_base[c + 1],
@@ -157,13 +154,12 @@ def scan_into_chunks(
 @njit(cache=True)
 def compact_chunks(arr, chunk_base, row_start, chunk_rows):
     """Move chunk ``c``'s entries from ``arr[chunk_base[c]:]`` to their rows'
-    place ``arr[row_start[c chunk_rows]:]``, chunks in order (serial: a chunk
-    moves to lower addresses, over the region of the one before it, which
-    has moved already; requires that every chunk fitted its region)."""
-    n = row_start.shape[0] - 1
+    place ``arr[row_start[chunk_rows[c]]:]``, chunks in order (serial: a
+    chunk moves to lower addresses, over the region of the one before it,
+    which has moved already; requires that every chunk fitted its region)."""
     for c in range(chunk_base.shape[0] - 1):
-        lo = row_start[c * chunk_rows]
-        hi = row_start[min(n, (c + 1) * chunk_rows)]
+        lo = row_start[chunk_rows[c]]
+        hi = row_start[chunk_rows[c + 1]]
         src = chunk_base[c]
         if src != lo:
             for k in range(hi - lo):
@@ -326,12 +322,12 @@ class NeighborList:
         self.off = np.zeros(max(1, n * capacity), dtype=self._off_dtype)
         self.far = np.zeros(16, dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
-        # rows per build chunk and each chunk's entries at the last build
-        # (set for the particle count at its first build)
-        self._chunked_n = -1
-        self._chunk_rows = 1
-        self._chunk_entries = np.zeros(0, dtype=np.int64)
-        self._chunk_far = np.zeros(0, dtype=np.int64)
+        # build chunks: groups of whole sort cells (fixed regions of space),
+        # with their rows and entries at the last build
+        n_chunks = min(BUILD_CHUNKS, self.sort_cells.n_cells)
+        self._chunk_last_rows = np.zeros(n_chunks, dtype=np.int64)
+        self._chunk_entries = np.zeros(n_chunks, dtype=np.int64)
+        self._chunk_far = np.zeros(n_chunks, dtype=np.int64)
         self.n_builds = 0
         self.n_reallocations = 0
         self.n_second_passes = 0
@@ -370,26 +366,17 @@ class NeighborList:
             self.far_counts = np.zeros(n, dtype=np.int32)
             self.start = np.zeros(n + 1, dtype=np.int64)
             self.fstart = np.zeros(n + 1, dtype=np.int64)
-        if self._chunked_n != n:
-            self._chunked_n = n
-            self._chunk_rows = build_chunk_rows(n)
-            n_chunks = -(-n // self._chunk_rows)
-            rows = np.full(n_chunks, self._chunk_rows, dtype=np.int64)
-            rows[-1] = n - (n_chunks - 1) * self._chunk_rows
-            self._chunk_entries = rows * self.capacity
-            self._chunk_far = np.zeros(n_chunks, dtype=np.int64)
         self.cells.build(pos)
         c = self.cells
         rc2 = self.r_list * self.r_list
-        chunk_base = _regions(self._chunk_entries, CHUNK_HEADROOM, 64)
-        far_base = _regions(self._chunk_far, CHUNK_HEADROOM, 16)
+        chunk_rows, chunk_base, far_base = self._chunk_regions(pos)
         self._grow("off", int(chunk_base[-1]))
         self._grow("far", int(far_base[-1]))
         args = (pos, self.L, self.dim, le_offset, c.nc, c.reach, c.cell_start)
         args += (c.cell_particles, rc2)
         n_full = scan_into_chunks(
             *args,
-            self._chunk_rows,
+            chunk_rows,
             chunk_base,
             far_base,
             self.off,
@@ -403,8 +390,8 @@ class NeighborList:
         self.fstart[0] = 0
         np.cumsum(self.far_counts, out=self.fstart[1:])
         if n_full == 0:
-            compact_chunks(self.off, chunk_base, self.start, self._chunk_rows)
-            compact_chunks(self.far, far_base, self.fstart, self._chunk_rows)
+            compact_chunks(self.off, chunk_base, self.start, chunk_rows)
+            compact_chunks(self.far, far_base, self.fstart, chunk_rows)
         else:
             # a chunk outgrew its region: write every row at its place
             total, n_far = int(self.start[-1]), int(self.fstart[-1])
@@ -416,12 +403,47 @@ class NeighborList:
                 *args, self.start, self.off, self.fstart, self.far, self.compact
             )
             self.n_second_passes += 1
-        bounds = np.minimum(np.arange(0, n + self._chunk_rows, self._chunk_rows), n)
-        self._chunk_entries = np.diff(self.start[bounds])
-        self._chunk_far = np.diff(self.fstart[bounds])
+        self._chunk_last_rows = np.diff(chunk_rows)
+        self._chunk_entries = np.diff(self.start[chunk_rows])
+        self._chunk_far = np.diff(self.fstart[chunk_rows])
         self.blocks.build(pos, self.start)
         self.pos_ref = pos.copy()
         self.n_builds += 1
+
+    def _chunk_regions(
+        self, pos: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows and list regions of the build chunks: ``(chunk_rows,
+        chunk_base, far_base)``, each (n_chunks + 1,).
+
+        A chunk is a group of whole cells of the cell order (``cell_order``),
+        so that a sorted state gives it the same region of space at every
+        build: its rows are that region's particles, and its expected entries
+        are its last build's, scaled by its rows (``capacity`` a row at the
+        first build), ``CHUNK_HEADROOM`` more. Unsorted rows give the same
+        list, only worse estimates (more second passes).
+        """
+        sc = self.sort_cells
+        sc.build(pos)
+        n_chunks = self._chunk_entries.shape[0]
+        bounds = np.arange(n_chunks + 1) * sc.n_cells // n_chunks
+        chunk_rows = sc.cell_start[bounds].astype(np.int64)
+        rows = np.diff(chunk_rows)
+        last = self._chunk_last_rows
+        if self.n_builds == 0 or last.shape != rows.shape:
+            expected = rows * float(self.capacity)
+            expected_far = np.zeros(rows.shape)
+        else:
+            # a chunk empty at the last build expects the mean row
+            mean_row = self._chunk_entries.sum() / max(1, last.sum())
+            scale = rows / np.maximum(last, 1)
+            expected = np.where(last > 0, self._chunk_entries * scale, rows * mean_row)
+            expected_far = self._chunk_far * scale
+        return (
+            chunk_rows,
+            _regions(expected, CHUNK_HEADROOM, 64),
+            _regions(expected_far, CHUNK_HEADROOM, 16),
+        )
 
     def _grow(self, name: str, size: int) -> None:
         """Give the array attribute ``name`` at least ``size`` entries: a new
