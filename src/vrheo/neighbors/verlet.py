@@ -33,6 +33,8 @@ place its count gives. The list does not depend on the chunks.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
@@ -111,6 +113,27 @@ def _listed_neighbour_impl(i, k, off, far, f):
         return np.int64(off[k]), f
 
     return plain
+
+
+#: ``default_skin``: K_D of s = h sqrt(K_D dt v_fast / h), and its bounds in h
+SKIN_K = {2: 4.0, 3: 1.7}
+SKIN_MIN = 0.075
+SKIN_MAX = 0.3
+
+
+def default_skin(h: float, dim: int, dt: float, v_fast: float) -> float:
+    """The Verlet skin that makes a step cheapest [length].
+
+    A skin ``s`` costs the pair passes the pairs of the shell between ``h``
+    and ``h + s`` (about linear in ``s``) and saves list builds, one every
+    ``s / (2 v dt)`` steps for particles of speed ``v``: the sum is least at
+    ``s = h sqrt(K_D dt v_fast / h)``. ``K_2 = 4``, ``K_3 = 1.7`` fit the
+    fastest skins measured at dt = 1e-4 and 8e-4 (2D), 1e-4 and 6e-4 (3D),
+    with ``v_fast`` the flow speed plus three thermal speeds
+    (docs/performance.md, "The skin"); within [0.075 h, 0.3 h].
+    """
+    x = math.sqrt(SKIN_K[dim] * dt * v_fast / h)
+    return h * min(max(x, SKIN_MIN), SKIN_MAX)
 
 
 #: headroom of a build chunk's region over its expected entries

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import ConfigError, SimulationUnstable
 from ..integrate.timestep import TimeStepLimits, choose_time_step, time_step_limits
 from ..integrate.verlet import final_kick, kick_drift
-from ..neighbors.verlet import NeighborList
+from ..neighbors.verlet import NeighborList, default_skin
 from ..operations import (
     CATEGORY_ORDER,
     ForceOperation,
@@ -57,8 +57,9 @@ class Simulation:
         fluid: the SDPD fluid (kernel support, EOS, viscosity, kT).
         dt: time step; ``None`` picks the recommended step of docs/theory.md section 6.
         seed: seed of the counter-based random numbers (any int >= 0).
-        skin: Verlet-list skin [length]; default: about 10 steps of the
-            fastest thermal particles between rebuilds, within [0.15 h, 0.3 h].
+        skin: Verlet-list skin [length]; default ``default_skin`` (the
+            measured cheapest: ``h sqrt(K_D dt v_fast / h)``, v_fast the flow
+            speed plus three thermal speeds, within [0.075 h, 0.3 h]).
         v_flow: the largest imposed flow speed, used for the dt limits.
         force_dt: accept a dt above the stability limit.
         rho_bounds: relative density bounds (rho/rho0) outside which the run
@@ -98,12 +99,8 @@ class Simulation:
         )
         self.dt = _checked_dt(choose_time_step(dt, self.limits), self.limits, force_dt)
         if skin is None:
-            # about 10 steps between rebuilds for the fastest thermal particles,
-            # within [0.15 h, 0.3 h]; benchmarked with the half list
-            # (docs/performance.md): 0.15 h is best at dt = 1e-4 in 2D and 3D,
-            # 0.2-0.3 h at dt = 8e-4 in 2D
             v_fast = self.v_flow + 3.0 * math.sqrt(fluid.kT / m_min)
-            skin = min(max(2.0 * 10 * self.dt * v_fast, 0.15 * fluid.h), 0.3 * fluid.h)
+            skin = default_skin(fluid.h, state.dim, self.dt, v_fast)
         self.skin = float(skin)
         if self.skin < 0:
             raise ConfigError("skin", skin, "a skin >= 0")
