@@ -341,7 +341,6 @@ class NeighborList:
         # plain int32 j, where decoding would cost more than it saves
         self.compact = dim == 3
         self._off_dtype = np.uint16 if self.compact else np.int32
-        self.capacity = int(capacity)
         self.off = np.zeros(max(1, n * capacity), dtype=self._off_dtype)
         self.far = np.zeros(16, dtype=np.int32)
         self.pos_ref = np.zeros((n, 3))
@@ -442,8 +441,8 @@ class NeighborList:
         A chunk is a group of whole cells of the cell order (``cell_order``),
         so that a sorted state gives it the same region of space at every
         build: its rows are that region's particles, and its expected entries
-        are its last build's, scaled by its rows (``capacity`` a row at the
-        first build), ``CHUNK_HEADROOM`` more. Unsorted rows give the same
+        are its last build's, scaled by its rows (none at the first build),
+        ``CHUNK_HEADROOM`` more. Unsorted rows give the same
         list, only worse estimates (more second passes).
         """
         sc = self.sort_cells
@@ -454,7 +453,9 @@ class NeighborList:
         rows = np.diff(chunk_rows)
         last = self._chunk_last_rows
         if self.n_builds == 0 or last.shape != rows.shape:
-            expected = rows * float(self.capacity)
+            # nothing to go by: the second pass writes the rows in place (the
+            # list's pages stay those of its entries, not of guessed regions)
+            expected = np.zeros(rows.shape)
             expected_far = np.zeros(rows.shape)
         else:
             # a chunk empty at the last build expects the mean row
