@@ -26,20 +26,21 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: the child processes' set-up, shared with bench_force_modes.py: the paper
-#: fluid on a lattice at rest, dt = 1e-4, and the fastest of repeated calls
+#: the child processes' set-up, shared with bench_force_modes.py and
+#: bench_skin.py: the paper fluid on a lattice at rest (dt = 1e-4 unless
+#: given), and the fastest of repeated calls
 PAPER_FLUID_CHILD = r"""
 import json, time
 import vrheo as vr
 
-def make(dim, edge):
+def make(dim, edge, dt=1e-4, skin=None):
     box = vr.Box((edge,) * dim)
     pos = vr.lattice_positions(box, 0.2)
     n = pos.shape[0]
     m = box.volume / n
     st = vr.State(box, pos, vr.maxwell_boltzmann(n, dim, 1.0, m, 1), mass=m)
     fluid = vr.SDPDFluid(dim=dim, h=0.8, eta=3.0, c=80.0, kT=1.0)
-    return vr.Simulation(st, fluid, dt=1e-4, seed=1)
+    return vr.Simulation(st, fluid, dt=dt, seed=1, skin=skin)
 
 def best(f, reps=12):
     b = float("inf")

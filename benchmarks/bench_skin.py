@@ -22,19 +22,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bench_interleaved import PAPER_FLUID_CHILD
+
 HERE = Path(__file__).resolve().parent
-CHILD = r"""
-import json, time
-import vrheo as vr
+CHILD = (
+    PAPER_FLUID_CHILD
+    + r"""
 dim, edge, skin_h, steps, dt = {dim}, {edge}, {skin_h}, {steps}, {dt}
-box = vr.Box((edge,) * dim)
-pos = vr.lattice_positions(box, 0.2)
-n = pos.shape[0]
-m = box.volume / n
-st = vr.State(box, pos, vr.maxwell_boltzmann(n, dim, 1.0, m, 1), mass=m)
-fluid = vr.SDPDFluid(dim=dim, h=0.8, eta=3.0, c=80.0, kT=1.0)
-skin = None if skin_h == 0 else skin_h * 0.8
-sim = vr.Simulation(st, fluid, dt=dt, seed=1, skin=skin)
+sim = make(dim, edge, dt, None if skin_h == 0 else skin_h * 0.8)
+n = sim.state.n
 sim.run(30)
 b0 = sim.nlist.n_builds
 t0 = time.perf_counter()
@@ -44,6 +40,7 @@ print(json.dumps({{"skin_over_h": sim.skin / 0.8,
                   "particle_steps_per_s": n * steps / el,
                   "builds": sim.nlist.n_builds - b0, "steps": steps, "n": n}}))
 """
+)
 
 
 def main() -> None:
