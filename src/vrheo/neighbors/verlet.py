@@ -130,7 +130,8 @@ def default_skin(h: float, dim: int, dt: float, v_fast: float) -> float:
     ``s = h sqrt(K_D dt v_fast / h)``. ``K_2 = 4``, ``K_3 = 1.7`` fit the
     fastest skins measured at dt = 1e-4 and 8e-4 (2D), 1e-4 and 6e-4 (3D),
     with ``v_fast`` the flow speed plus three thermal speeds
-    (docs/performance.md, "The skin"); within [0.075 h, 0.3 h].
+    (docs/performance.md, "One-pass list build and a measured skin");
+    within [0.075 h, 0.3 h].
     """
     x = math.sqrt(SKIN_K[dim] * dt * v_fast / h)
     return h * min(max(x, SKIN_MIN), SKIN_MAX)
@@ -418,9 +419,9 @@ class NeighborList:
             # a chunk outgrew its region: write every row at its place
             total, n_far = int(self.start[-1]), int(self.fstart[-1])
             if total > self.off.shape[0]:
-                self.n_reallocations += 1
-            self._grow("off", int(total * 1.05) + 16)
-            self._grow("far", int(n_far * 1.05) + 16)
+                self._grow("off", int(total * 1.05) + 16)
+            if n_far > self.far.shape[0]:
+                self._grow("far", int(n_far * 1.05) + 16)
             fill_neighbors(
                 *args, self.start, self.off, self.fstart, self.far, self.compact
             )
@@ -472,13 +473,15 @@ class NeighborList:
     def _grow(self, name: str, size: int) -> None:
         """Give the array attribute ``name`` at least ``size`` entries: a new
         zeroed one when it is shorter, the old one freed first so that the
-        two never coexist."""
+        two never coexist (``n_reallocations`` counts those of ``off``)."""
         arr = getattr(self, name)
         if size > arr.shape[0]:
             dtype = arr.dtype
             setattr(self, name, np.zeros(0, dtype=dtype))
             del arr
             setattr(self, name, np.zeros(size, dtype=dtype))
+            if name == "off":
+                self.n_reallocations += 1
 
     @property
     def nbrs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
