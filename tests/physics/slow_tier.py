@@ -93,8 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out).resolve()
     (out / "logs").mkdir(parents=True, exist_ok=True)
     here = commit()
-    done = {r["test"] for r in records(out) if args.all_commits or r["commit"] == here}
-    seconds = {r["test"]: r["seconds"] for r in records(out)}
+    before = records(out)
+    done = {r["test"] for r in before if args.all_commits or r["commit"] == here}
+    seconds = {r["test"]: r["seconds"] for r in before}
     words = [w for w in args.tests.split(",") if w]
     todo = [
         t for t in collect(args.marker, args.paths.split(","))
