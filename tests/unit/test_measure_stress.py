@@ -74,6 +74,50 @@ def _random_segments(rng, L, dim, n, max_len):
 
 
 @pytest.mark.parametrize(
+    ("dim", "axis", "offset"),
+    [(2, 0, 0.0), (2, 1, 0.0), (2, 1, 1.37), (3, 0, 0.0), (3, 1, 0.55), (3, 2, 0.0)],
+)
+def test_slab_deposit_equals_the_fraction_of_each_slab(rng, dim, axis, offset):
+    """A grid of slabs (several bins along one axis) takes the 1D overlap
+    fast path: each slab's share of every segment equals ``region_fraction``
+    of that slab, segments crossing the box faces and the region's sides
+    included."""
+    L = np.array((4.0, 3.2, 2.6))
+    lo = np.array((0.9, 0.7, 0.5))
+    hi = np.array((3.3, 2.6, 2.1))
+    nb = [1, 1, 1]
+    nb[axis] = 7
+    grid = BinGrid(L, dim, (lo[:dim], hi[:dim]), nb[:dim])
+    n = 300
+    pos, r = _random_segments(rng, L, dim, n, 0.8)
+    f = np.zeros((1, 3))
+    f[0, 0] = 1.0  # out[a, part, 0, b] = ell^a r_b
+    for k in range(n):
+        p2 = np.zeros((2, 3))
+        p2[0] = pos[k]
+        far = pos[k] - r[k]
+        cy = np.floor(far[1] / L[1])
+        far[1] -= cy * L[1]
+        far[0] -= cy * offset
+        far[:dim] -= L[:dim] * np.floor(far[:dim] / L[:dim])
+        p2[1] = far
+        out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
+        bin_extra_pair_virial(
+            p2, np.array([0]), np.array([1]), f, L, dim, offset, grid.lo,
+            grid.width, grid.nb, False, PART_BONDED, out,
+        )  # fmt: skip
+        for a in range(grid.n_bins):
+            s_lo = grid.lo.copy()
+            s_lo[axis] += a * grid.width[axis]
+            ell = region_fraction(
+                *p2[0], *r[k], L, dim, offset, s_lo, s_lo + grid.width
+            )  # fmt: skip
+            np.testing.assert_allclose(
+                out[a, PART_BONDED, 0, :dim], ell * r[k, :dim], rtol=0, atol=1e-12
+            )
+
+
+@pytest.mark.parametrize(
     ("dim", "edges", "bins", "offset"),
     [
         (2, (4.0, 3.2, 1.0), (3, 5), 0.0),

@@ -295,6 +295,54 @@ def _deposit_image(
                     _add_outer(buf, a, part0, n_f, ell, F, r, dim)
 
 
+@njit(inline="always", cache=True)
+def _slab_axis(nb):
+    """The one axis along which the grid has several bins, or -1."""
+    if nb[1] == 1 and nb[2] == 1:
+        return 0 if nb[0] > 1 else -1
+    if nb[0] == 1 and nb[2] == 1:
+        return 1
+    if nb[0] == 1 and nb[1] == 1:
+        return 2
+    return -1
+
+
+@njit(inline="always", cache=True)
+def _deposit_slabs(r, box_lo, box_hi, lo, width, nb, ax, dim, F, part0, n_f, buf):
+    """``deposit_segment`` on a grid of slabs (several bins along the axis
+    ``ax`` only) for a segment inside the box whose extent across the slabs
+    lies in the grid's cross-section; returns False (nothing deposited) when
+    it does not.
+
+    The fraction in slab k is then the 1D overlap of the segment's extent
+    ``[a_0, a_1]`` along ``ax`` with the slab, over ``a_1 - a_0``: the same
+    ``ell`` as the general clipping to round-off, without its per-bin clips
+    (two divisions a bin) and its call into the image machinery: the common
+    case of a slab profile, 20-25 % cheaper (docs/performance.md).
+    """
+    for k in range(dim):
+        if k != ax and (box_lo[k] < lo[k] or box_hi[k] >= lo[k] + nb[k] * width[k]):
+            return False
+    a0 = box_lo[ax]
+    a1 = box_hi[ax]
+    w = width[ax]
+    inv_w = 1.0 / w
+    k0 = int(np.floor((a0 - lo[ax]) * inv_w))
+    k1 = int(np.floor((a1 - lo[ax]) * inv_w))
+    stride = 1 if ax == 0 else (nb[0] if ax == 1 else nb[0] * nb[1])
+    if k0 == k1:  # one slab holds the segment: ell = 1 there
+        if 0 <= k0 < nb[ax]:
+            _add_outer(buf, k0 * stride, part0, n_f, 1.0, F, r, dim)
+        return True
+    inv_span = 1.0 / (a1 - a0)
+    for k in range(max(k0, 0), min(k1, nb[ax] - 1) + 1):
+        b0 = lo[ax] + k * w
+        ell = (min(a1, b0 + w) - max(a0, b0)) * inv_span
+        if ell > 0.0:
+            _add_outer(buf, k * stride, part0, n_f, ell, F, r, dim)
+    return True
+
+
 @njit(cache=True, error_model="numpy", forceinline=True)
 def _deposit_images(
     x0, y0, z0, r, L, dim, le_offset, lo, width, nb, F, part0, n_f, buf,
@@ -348,11 +396,19 @@ def deposit_segment(
         return
     xa, xb, ya, yb, za, zb, inside = segment_bbox(x0, y0, z0, rx, ry, rz, L, dim)
     if inside:
-        # fast path: both ends in the same bin of the grid -> ell = 1 there
-        a = _single_bin(xa, xb, ya, yb, za, zb, lo, width, nb, dim)
-        if a >= 0:
-            _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
-            return
+        ax = _slab_axis(nb)
+        if ax >= 0:
+            if _deposit_slabs(
+                r, (xa, ya, za), (xb, yb, zb), lo, width, nb, ax, dim, F, part0,
+                n_f, buf,
+            ):  # fmt: skip
+                return
+        else:
+            # fast path: both ends in the same bin of the grid -> ell = 1 there
+            a = _single_bin(xa, xb, ya, yb, za, zb, lo, width, nb, dim)
+            if a >= 0:
+                _add_outer(buf, a, part0, n_f, 1.0, F, r, dim)
+                return
     _deposit_images(
         x0, y0, z0, r, L, dim, le_offset, lo, width, nb, F, part0, n_f, buf,
         xa, xb, ya, yb, za, zb, inside,
