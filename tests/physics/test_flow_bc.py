@@ -231,8 +231,11 @@ def test_3d_uniaxial_extension_runs_stably_ci():
 def test_2d_flow_l2_error_slow(flow, n_u):
     """The target bound: core L2 error <= 5e-2 (bins 0.5h), density <= 5 %."""
     # shear has the smallest |v_bar| (one component): 40000 steps gave
-    # 0.045 +- 0.004, too close to the bound; 60000 steps -> ~0.037
-    n_steps = 60000 if flow == "shear" else 40000
+    # 0.045 +- 0.004, too close to the bound; 60000 steps gave L2 ~0.035 but
+    # the fitted L_xy to only +-0.0045, so that |dev| + 3.29 sem of 0.0055 and
+    # 0.0082 deviations came to 0.020 and 0.023 against the 2 % bound (the
+    # slow-tier record, docs/validation.md); 140000 steps resolve it to ~0.003
+    n_steps = 140000 if flow == "shear" else 40000
     res = run_case(flow, n_steps, n_u=n_u, transient=1000, block_samples=2000)
     check_below("core L2 error", res["core"]["l2_error"], 5e-2)
     _check_systematic_l2(res)
