@@ -1,5 +1,7 @@
 """vrheo: a virtual rheometer built on Smoothed Dissipative Particle Dynamics."""
 
+# first: the kernels' cache key covers every source they inline
+from . import kernel_cache  # noqa: F401  (isort: skip)
 from .errors import ConfigError, SimulationUnstable, VrheoError
 from .flow.domain import FlowDomain
 from .flow.fields import (
