@@ -73,6 +73,20 @@ def _random_segments(rng, L, dim, n, max_len):
     return pos, r
 
 
+def _pair_of(pos, r, L, dim, offset):
+    """Two particles: ``pos`` and the segment's far end ``pos - r`` folded
+    into the box the Lees-Edwards way, so that minimum_image gives ``r``."""
+    p2 = np.zeros((2, 3))
+    p2[0] = pos
+    far = pos - r
+    cy = np.floor(far[1] / L[1])
+    far[1] -= cy * L[1]
+    far[0] -= cy * offset
+    far[:dim] -= L[:dim] * np.floor(far[:dim] / L[:dim])
+    p2[1] = far
+    return p2
+
+
 @pytest.mark.parametrize(
     ("dim", "axis", "offset"),
     [(2, 0, 0.0), (2, 1, 0.0), (2, 1, 1.37), (3, 0, 0.0), (3, 1, 0.55), (3, 2, 0.0)],
@@ -93,14 +107,7 @@ def test_slab_deposit_equals_the_fraction_of_each_slab(rng, dim, axis, offset):
     f = np.zeros((1, 3))
     f[0, 0] = 1.0  # out[a, part, 0, b] = ell^a r_b
     for k in range(n):
-        p2 = np.zeros((2, 3))
-        p2[0] = pos[k]
-        far = pos[k] - r[k]
-        cy = np.floor(far[1] / L[1])
-        far[1] -= cy * L[1]
-        far[0] -= cy * offset
-        far[:dim] -= L[:dim] * np.floor(far[:dim] / L[:dim])
-        p2[1] = far
+        p2 = _pair_of(pos[k], r[k], L, dim, offset)
         out = np.zeros((grid.n_bins, N_PARTS, 3, 3))
         bin_extra_pair_virial(
             p2, np.array([0]), np.array([1]), f, L, dim, offset, grid.lo,
@@ -136,15 +143,7 @@ def test_segment_fractions_sum_to_one_over_tiling_bins(rng, dim, edges, bins, of
     # put each segment's far end as a particle so that minimum_image gives r
     tot = np.zeros((grid.n_bins, N_PARTS, 3, 3))
     for k in range(400):
-        p2 = np.zeros((2, 3))
-        p2[0] = pos[k]
-        far = pos[k] - r[k]
-        # fold the far end into the box the Lees-Edwards way
-        cy = np.floor(far[1] / L[1])
-        far[1] -= cy * L[1]
-        far[0] -= cy * offset
-        far[:dim] -= L[:dim] * np.floor(far[:dim] / L[:dim])
-        p2[1] = far
+        p2 = _pair_of(pos[k], r[k], L, dim, offset)
         bin_extra_pair_virial(
             p2,
             np.array([0]),
