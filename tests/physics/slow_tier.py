@@ -62,6 +62,7 @@ def run_test(node: str, marker: str, out: Path, lock: threading.Lock) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS="1", VRHEO_THREADS="1")
     env["VRHEO_VALIDATION_LOG"] = str(out / "checks.jsonl")
     name = "".join(c if c.isalnum() or c in "-_." else "_" for c in node)
+    here = commit()  # the code the test imports: the checkout when it starts
     t0 = time.time()
     with open(out / "logs" / f"{name}.log", "w", encoding="utf-8") as log:
         rc = subprocess.call(
@@ -71,7 +72,7 @@ def run_test(node: str, marker: str, out: Path, lock: threading.Lock) -> dict:
         )  # fmt: skip
     rec = {
         "test": node, "passed": rc == 0, "rc": rc,
-        "seconds": round(time.time() - t0, 1), "commit": commit(),
+        "seconds": round(time.time() - t0, 1), "commit": here,
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }  # fmt: skip
     with lock, open(out / "summary.jsonl", "a", encoding="utf-8") as f:
