@@ -12,8 +12,10 @@ second call with the same ``<out>`` skips the tests already recorded for the
 checked-out commit, so the tier, about 12 CPU-hours, can be spread over
 several sittings; ``--all-commits`` skips those recorded for any commit.
 ``--tests`` restricts the run to node ids containing one of its
-comma-separated words. The table at the end lists every recorded result.
-This is the hand-run tier of docs/validation.md ("The slow tier").
+comma-separated words; ``--rerun`` runs the tests whose node ids contain one
+of its words again, recorded or not (the latest record of a test counts).
+The table at the end lists every recorded result. This is the hand-run tier
+of docs/validation.md ("The slow tier").
 """
 
 from __future__ import annotations
@@ -88,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tests", default="", help="comma-separated node-id words")
     ap.add_argument("--all-commits", action="store_true")
+    ap.add_argument(
+        "--rerun", default="", help="comma-separated node-id words: run these "
+        "again even where a result is recorded",
+    )  # fmt: skip
     ap.add_argument("--marker", default="slow", help=argparse.SUPPRESS)
     ap.add_argument("--paths", default="tests/physics", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -98,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     done = {r["test"] for r in before if args.all_commits or r["commit"] == here}
     seconds = {r["test"]: r["seconds"] for r in before}
     words = [w for w in args.tests.split(",") if w]
+    again = [w for w in args.rerun.split(",") if w]
+    done = {t for t in done if not any(w in t for w in again)}
     todo = [
         t for t in collect(args.marker, args.paths.split(","))
         if t not in done and (not words or any(w in t for w in words))

@@ -246,7 +246,20 @@ def test_2d_flow_l2_error_slow(flow, n_u):
 @pytest.mark.validation
 @pytest.mark.slow
 def test_3d_uniaxial_extension_slow():
-    """3D l = 4h, l_bc = 2h, l_0 = h (64000 particles): stable, error reported."""
-    res = run_case("uniaxial", 2000, n_u=1, dim=3, l=4 * H, l_0=H, transient=300)
-    assert res["core"]["density_max_rel"] <= 0.05
-    assert res["gradient_rel_error"] <= 0.1
+    """3D l = 4h, l_bc = 2h, l_0 = h (64000 particles, ~100 min on one core):
+    stable, and every component of the fitted core gradient within 5 % of |L|
+    with its 3-sigma error (8 jackknife blocks of 500 steps, Student t).
+
+    The core's slowest velocity mode decays in ~(l / pi)^2 / nu = 0.35 time
+    units (~550 steps), so blocks of 500 steps are the shortest that are
+    roughly independent. 2000 steps (3 blocks) gave a norm error of 0.104,
+    mostly an antisymmetric L_xy = -L_yx ~ 0.07 whose 3-block error bars
+    could not tell a rotation of the core from noise.
+    """
+    res = run_case(
+        "uniaxial", 4300, n_u=1, dim=3, l=4 * H, l_0=H, transient=300,
+        block_samples=500,
+    )  # fmt: skip
+    print(f"\n3D gradient relative error (norm) {res['gradient_rel_error']:.4f}")
+    check_below("3D core density max deviation", res["core"]["density_max_rel"], 0.05)
+    _check_gradient(res, max_tol=0.05)

@@ -17,3 +17,7 @@ def test_runner_records_each_test_and_skips_it_on_the_next_call(tmp_path, capsys
     assert slow_tier.main(args) == 0  # the same commit: nothing left to run
     assert "0 test(s) to run" in capsys.readouterr().out
     assert len((tmp_path / "summary.jsonl").read_text().splitlines()) == len(recs)
+    n = len(recs)
+    assert slow_tier.main([*args, "--rerun", "test_particle_gaussians"]) == 0
+    assert f"{n} test(s) to run" in capsys.readouterr().out  # run again
+    assert len((tmp_path / "summary.jsonl").read_text().splitlines()) == 2 * n
