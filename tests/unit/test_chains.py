@@ -169,3 +169,25 @@ def test_end_to_end_relaxation_time_of_an_ornstein_uhlenbeck_process():
     assert abs(relaxation_time(C, dt) / tau - 1) < 0.05
     with pytest.raises(ValueError, match="does not decay"):
         relaxation_time(C[:5], dt)
+
+
+def test_orientation_angles_equal_numpys_arccos_to_round_off():
+    R = np.random.default_rng(3).normal(size=(500, 3))
+    R[0] = 0.0  # a zero vector: pi/2
+    n = np.array([1.0, 2.0, -0.5])
+    c = (
+        np.abs(R @ n)
+        / np.linalg.norm(n)
+        / np.where(np.linalg.norm(R, axis=1) > 0, np.linalg.norm(R, axis=1), 1.0)
+    )
+    ref = np.arccos(np.clip(c, 0.0, 1.0))
+    got = orientation_angles(R, n)
+    assert np.allclose(got, ref, rtol=0, atol=1e-12)
+    assert got[0] == pytest.approx(math.pi / 2)
+    # 2D vectors (two columns) read as z = 0
+    assert np.array_equal(
+        orientation_angles(R[:, :2], n[:2]),
+        orientation_angles(
+            np.column_stack([R[:, :2], np.zeros(500)]), np.array([1.0, 2.0, 0.0])
+        ),
+    )

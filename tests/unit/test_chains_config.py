@@ -107,6 +107,7 @@ def test_chains_refuse_walls_and_tracer():
     assert "geometry.walls" in str(exc.value) and "chains" in str(exc.value)
 
 
+@pytest.mark.browser
 def test_chained_run_end_to_end(tmp_path):
     f = tmp_path / "melt.toml"
     f.write_text(TINY.format(chains="N = 4", steps=40, traj=20))

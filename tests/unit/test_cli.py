@@ -292,6 +292,7 @@ def _chromium_image_count(html_path: Path) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
+@pytest.mark.browser
 @pytest.mark.skipif(
     CHROMIUM is None,
     reason="headless Chromium is not installed (Debian packages chromium and "

@@ -12,6 +12,7 @@ change comes from the library, not from vrheo).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -38,3 +39,33 @@ def test_example_matches_golden_fingerprint(tmp_path, path, capsys):
     got = run_example(path, tmp_path / path.stem)
     capsys.readouterr()
     assert got == DOC["examples"][path.stem]
+
+
+def test_golden_fingerprint_does_not_depend_on_numpys_avx512_paths(tmp_path):
+    """NumPy takes AVX-512 paths for some functions (``arccos``, ``log``) on
+    CPUs that have them, and those differ in the last bit: the fingerprints
+    must not, or a golden recorded on one x86-64 machine fails on another.
+    The chain example (orientation angles) with those paths switched off
+    reproduces its golden fingerprint (on a CPU without AVX-512 the switch
+    changes nothing and the test is the plain fingerprint test)."""
+    import os
+    import subprocess
+    import sys
+
+    env = environment()
+    if env != DOC["environment"]:
+        pytest.skip(f"golden values recorded with {DOC['environment']}, here {env}")
+    path = next(f for f in FILES if f.stem == "polymer_solution")
+    code = (
+        "import json, sys; from pathlib import Path; "
+        "from tests.golden.fingerprint import run_example; "
+        "print(json.dumps(run_example(Path(sys.argv[1]), Path(sys.argv[2]))))"
+    )
+    run_env = dict(os.environ, NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SKX")
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(path), str(tmp_path / "run")],
+        env=run_env, capture_output=True, text=True, check=True,
+        cwd=Path(__file__).resolve().parents[2],
+    )  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got == DOC["examples"]["polymer_solution"]

@@ -82,13 +82,35 @@ def chain_conformations(pos, index_of_tag, chain_tags, L, dim, le_offset, R, rg2
         rg2[c] = acc / nb
 
 
+@njit(cache=True)
+def _orientation_angles(R, n, theta):
+    """``theta[c] = arccos(|R_c . n| / (|R_c| |n|))``, pi/2 where ``R_c = 0``."""
+    nn = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    for c in range(R.shape[0]):
+        rx, ry, rz = R[c, 0], R[c, 1], R[c, 2]
+        r = math.sqrt(rx * rx + ry * ry + rz * rz)
+        cos = abs(rx * n[0] + ry * n[1] + rz * n[2]) / nn / r if r > 0.0 else 0.0
+        theta[c] = math.acos(min(cos, 1.0))
+
+
 def orientation_angles(R: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Per-chain ``theta = arccos(|R . n| / |R|)`` [rad] in ``[0, pi/2]``."""
-    n = np.asarray(n, dtype=np.float64)
-    n = n / np.linalg.norm(n)
-    Rn = np.linalg.norm(R, axis=1)
-    c = np.abs(R @ n) / np.where(Rn > 0, Rn, 1.0)
-    return np.arccos(np.clip(c, 0.0, 1.0))
+    """Per-chain ``theta = arccos(|R . n| / |R|)`` [rad] in ``[0, pi/2]``.
+
+    Scalar loops with the C library's ``acos``, not NumPy: NumPy's
+    ``arccos`` and BLAS products take CPU-specific SIMD paths (AVX-512 or
+    not) that differ in the last bit, and the angles feed the recorded
+    averages, which should be the same on any x86-64 machine.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    if R.shape[1] < 3:  # 2D vectors: z = 0
+        R = np.hstack([R, np.zeros((R.shape[0], 3 - R.shape[1]))])
+    R = np.ascontiguousarray(R)
+    n3 = np.zeros(3)
+    n = np.asarray(n, dtype=np.float64).ravel()
+    n3[: n.size] = n
+    theta = np.empty(R.shape[0])
+    _orientation_angles(R, n3, theta)
+    return theta
 
 
 def chain_snapshot(
