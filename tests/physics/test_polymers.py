@@ -321,7 +321,10 @@ def melt_relaxation_time(
     """End-to-end relaxation time of a 2D melt at rest (``edge`` box, dt 5e-4).
 
     ``n_equil`` equilibration steps, then R of every chain every ``every``
-    steps (``end_to_end_autocorrelation`` to 400 lags / ``relaxation_time``).
+    steps (``end_to_end_autocorrelation`` to 800 lags / ``relaxation_time``,
+    which integrates to the first drop below 0.05: the N = 4 melt (tau_R ~
+    0.7) can stay above it for 400 lags, 2 time units, on some trajectories;
+    where it drops earlier the longer window changes nothing).
     """
     from vrheo.measure.chains import (
         chain_snapshot,
@@ -342,7 +345,7 @@ def melt_relaxation_time(
     for _ in range(n_samples):
         sim.run(every)
         R.append(chain_snapshot(sim, bonds.chain_tags)[0])
-    C = end_to_end_autocorrelation(np.array(R), 400)
+    C = end_to_end_autocorrelation(np.array(R), 800)
     return relaxation_time(C, every * sim.dt)
 
 
