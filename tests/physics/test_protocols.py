@@ -221,11 +221,13 @@ def test_newtonian_saos_boundary_drive_ci():
 @pytest.mark.slow
 def test_newtonian_saos_harmonics_below_one_percent():
     """Lees-Edwards SAOS at omega = 20 with the homogeneous drive, one run of
-    256 cycles (80 time units): I3/I1 < 1 % with 3 jackknife errors added
-    (the ratio of the cycle-mean coefficients; its noise floor falls as
-    1/sqrt(T) whatever omega), G''/(eta omega) within 5 % of the fluid's eta,
-    abs(G') < 0.05 G''."""
-    res = saos_le(20.0, 256.0, run_seed(420))
+    1024 cycles (320 time units, ~20 min on one core): I3/I1 < 1 % with 3
+    jackknife errors added (the ratio of the cycle-mean coefficients; its
+    noise floor falls as 1/sqrt(T) whatever omega), G''/(eta omega) within 5 %
+    of the fluid's eta, abs(G') < 0.05 G''. 256 cycles gave an error of
+    0.0027 on I3/I1, so that 1 % held only where the estimate came out below
+    0.002: 0.0009 on one trajectory, 0.0067 (a fail) on another."""
+    res = saos_le(20.0, 1024.0, run_seed(420))
     check_saos(res, max_tol=0.05, harmonic_target=0.01)
     print(f"I5/I1 = {res['I5_over_I1']}")
 
