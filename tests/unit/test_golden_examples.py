@@ -64,8 +64,9 @@ def test_golden_fingerprint_does_not_depend_on_numpys_avx512_paths(tmp_path):
     run_env = dict(os.environ, NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SKX")
     out = subprocess.run(
         [sys.executable, "-c", code, str(path), str(tmp_path / "run")],
-        env=run_env, capture_output=True, text=True, check=True,
+        env=run_env, capture_output=True, text=True,
         cwd=Path(__file__).resolve().parents[2],
     )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got == DOC["examples"]["polymer_solution"]
