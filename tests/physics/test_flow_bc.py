@@ -128,10 +128,17 @@ def _check_common(res: dict, kT_tol: float | None) -> None:
     assert res["bc_check"]["ratio"] > 0.95
 
 
-def _check_gradient(res: dict, max_tol: float) -> None:
+def _check_gradient(
+    res: dict, max_tol: float, off_diagonal_resolution: float | None = None
+) -> None:
     """Every component of the fitted core gradient within ``max_tol |L|`` of the
     imposed one, with its jackknife error times the Student-t 3-sigma quantile
     (blocks - 1 degrees of freedom) added.
+
+    ``off_diagonal_resolution``: where given, the off-diagonal terms are checked
+    for consistency with zero instead (within that quantile of their errors,
+    the quantile times the error at most ``off_diagonal_resolution |L|``), for
+    runs too short to resolve them to ``max_tol``.
 
     ``max_tol``: the documented tolerance relative to |L| (2 % at full
     precision). A "within" check, not a consistency check: the imposition
@@ -146,7 +153,12 @@ def _check_gradient(res: dict, max_tol: float) -> None:
     n_sigma = t_sigma(int(res["core"]["l2_n_blocks"]) - 1)
     for i, j in np.ndindex(L.shape):
         est = MeanWithError(float(fit[i, j]), float(se[i, j]))
-        check_within(f"core L[{i}{j}]", est, float(L[i, j]), max_tol * scale, n_sigma)
+        if i != j and off_diagonal_resolution is not None:
+            tol = off_diagonal_resolution * scale
+            check_close(f"core L[{i}{j}]", est, 0.0, tol, n_sigma)
+        else:
+            tol = max_tol * scale
+            check_within(f"core L[{i}{j}]", est, float(L[i, j]), tol, n_sigma)
 
 
 def _check_systematic_l2(res: dict, bound: float = 5e-2) -> None:
@@ -266,16 +278,4 @@ def test_3d_uniaxial_extension_slow():
     )  # fmt: skip
     print(f"\n3D gradient relative error (norm) {res['gradient_rel_error']:.4f}")
     check_below("3D core density max deviation", res["core"]["density_max_rel"], 0.05)
-    L = res["L_target"]
-    fit = np.asarray(res["core"]["L_measured"])
-    se = np.asarray(res["core"]["L_stderr"])
-    scale = float(np.linalg.norm(L))
-    n_sigma = t_sigma(int(res["core"]["l2_n_blocks"]) - 1)
-    for i, j in np.ndindex(L.shape):
-        est = MeanWithError(float(fit[i, j]), float(se[i, j]))
-        if i == j:
-            check_within(
-                f"3D core L[{i}{i}]", est, float(L[i, i]), 0.05 * scale, n_sigma
-            )
-        else:
-            check_close(f"3D core L[{i}{j}]", est, 0.0, 0.15 * scale, n_sigma)
+    _check_gradient(res, max_tol=0.05, off_diagonal_resolution=0.15)
