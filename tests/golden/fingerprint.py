@@ -4,6 +4,8 @@ A fingerprint is the SHA-256 of a run folder's final state (every array of
 ``final_state.npz``), of ``results.json`` without its ``performance`` block
 (wall-clock figures) and of ``time_series.csv``. Two builds of vrheo that
 give the same fingerprints for every example produce bitwise-identical runs.
+Each array of the state also has a short hash of its own (``arrays``), so
+that a mismatch names the arrays that differ (:func:`describe_mismatch`).
 
 Record new golden values (only when a change of behaviour is intended, and
 say so in the commit) with::
@@ -58,22 +60,41 @@ def _sha(data: bytes) -> str:
 def folder_fingerprint(run_dir: Path) -> dict[str, str]:
     """Hashes of the final state, results (less performance) and time series."""
     h = hashlib.sha256()
+    arrays = {}
     with np.load(run_dir / "final_state.npz") as z:
         for key in sorted(z.files):
             a = np.ascontiguousarray(z[key])
-            h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
+            head = f"{key}:{a.dtype.str}:{a.shape}".encode()
+            h.update(head)
             h.update(a.tobytes())
+            arrays[key] = _sha(head + a.tobytes())[:16]
     res = json.loads((run_dir / "results.json").read_text())
     res.pop("performance", None)
     res.get("results", {}).pop("performance", None)
     out = {
         "state": h.hexdigest(),
         "results": _sha(json.dumps(res, sort_keys=True).encode()),
+        "arrays": arrays,
     }
     series = run_dir / "time_series.csv"
     if series.exists():
         out["time_series"] = _sha(series.read_bytes())
     return out
+
+
+def describe_mismatch(got: dict, want: dict) -> str:
+    """Which parts of two fingerprints differ, naming the state's arrays
+    (an empty string when they are equal)."""
+    keys = (set(got) | set(want)) - {"arrays"}
+    parts = sorted(k for k in keys if got.get(k) != want.get(k))
+    a, b = got.get("arrays", {}), want.get("arrays", {})
+    names = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+    if not parts and not names:
+        return ""
+    text = f"fingerprint differs in: {', '.join(parts) or 'none of the totals'}"
+    if names:
+        text += f"; state arrays that differ: {', '.join(names)}"
+    return text
 
 
 def run_example(path: Path, out: Path) -> dict[str, str]:

@@ -18,6 +18,7 @@ import pytest
 
 from tests.golden.fingerprint import (
     GOLDEN,
+    describe_mismatch,
     environment,
     example_files,
     run_example,
@@ -31,6 +32,15 @@ def test_every_example_has_a_golden_fingerprint():
     assert sorted(f.stem for f in FILES) == sorted(DOC["examples"])
 
 
+def test_describe_mismatch_names_the_arrays_that_differ():
+    want = {"state": "a", "results": "r", "arrays": {"sim/pos": "1", "sim/vel": "2"}}
+    assert describe_mismatch(dict(want), want) == ""
+    got = {"state": "b", "results": "r", "arrays": {"sim/pos": "1", "sim/vel": "3"}}
+    text = describe_mismatch(got, want)
+    assert "state" in text and "results" not in text
+    assert "sim/vel" in text and "sim/pos" not in text
+
+
 @pytest.mark.parametrize("path", FILES, ids=[f.stem for f in FILES])
 def test_example_matches_golden_fingerprint(tmp_path, path, capsys):
     env = environment()
@@ -38,7 +48,8 @@ def test_example_matches_golden_fingerprint(tmp_path, path, capsys):
         pytest.skip(f"golden values recorded with {DOC['environment']}, here {env}")
     got = run_example(path, tmp_path / path.stem)
     capsys.readouterr()
-    assert got == DOC["examples"][path.stem]
+    want = DOC["examples"][path.stem]
+    assert got == want, describe_mismatch(got, want)
 
 
 def test_golden_fingerprint_does_not_depend_on_numpys_avx512_paths(tmp_path):
@@ -69,4 +80,5 @@ def test_golden_fingerprint_does_not_depend_on_numpys_avx512_paths(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got == DOC["examples"]["polymer_solution"]
+    want = DOC["examples"]["polymer_solution"]
+    assert got == want, describe_mismatch(got, want)
