@@ -29,7 +29,7 @@ from vrheo.measure.chains import ChainSampler
 from vrheo.measure.statistics import MeanWithError, mean_with_error
 from vrheo.physics.bonds import BONDS_OK, add_fene_forces
 
-from .checks import FLUID_ETA_OVER_INPUT, check_close, check_greater
+from .checks import FLUID_ETA_OVER_INPUT, check_close, check_greater, t_sigma
 from .checks import seed as run_seed
 
 
@@ -350,17 +350,17 @@ def melt_relaxation_time(
 
 
 @pytest.mark.validation
-@pytest.mark.slow
 def test_melt_relaxation_times_set_the_onset_of_shear_thinning():
-    """tau_R of N = 2, 4 melts (~2 min at 1 thread; docs/validation.md).
+    """tau_R of N = 2, 4 melts, 8 seeds each (~3 min at 1 thread; docs/validation.md).
 
     The Weissenberg number Wi = gamma_dot tau_R says where shear thinning can
     start (Wi ~ 1): tau_R grows with N (Rouse-like, ~N^2), and over
-    gamma_dot = 0.1-1 both melts have Wi < 1 (Newtonian plateau).
+    gamma_dot = 0.1-1 both melts have Wi < 1 (Newtonian plateau). The ratio
+    against discrete Rouse at 3 Student-t errors of the seeds (7 dof).
     """
     from vrheo.measure.statistics import ratio_of
 
-    seeds = (1, 2, 3, 4)
+    seeds = tuple(range(1, 9))
     t2 = np.array([melt_relaxation_time(2, seed=s) for s in seeds])
     t4 = np.array([melt_relaxation_time(4, seed=s) for s in seeds])
 
@@ -374,9 +374,11 @@ def test_melt_relaxation_times_set_the_onset_of_shear_thinning():
     # the longest Rouse time of a discrete N-bead chain goes as
     # 1 / sin^2(pi / 2N): tau(4)/tau(2) = sin^2(pi/4) / sin^2(pi/8) = 3.41
     rouse = math.sin(math.pi / 4) ** 2 / math.sin(math.pi / 8) ** 2
-    check_close("tau_R(4)/tau_R(2) vs Rouse", ratio_of(tau4, tau2), rouse, 0.6)
+    check_close("tau_R(4)/tau_R(2) vs Rouse", ratio_of(tau4, tau2), rouse, 0.6,
+                n_sigma=t_sigma(len(seeds) - 1))  # fmt: skip
     # Wi = gamma_dot tau_R < 1 at gamma_dot = 1 for N = 4 (Newtonian plateau)
-    check_greater("1 - tau_R(4) * 1", MeanWithError(1.0 - tau4.mean, tau4.sem), 0.0)
+    check_greater("1 - tau_R(4) * 1", MeanWithError(1.0 - tau4.mean, tau4.sem), 0.0,
+                  n_sigma=t_sigma(len(seeds) - 1))  # fmt: skip
 
 
 def extension_measurement(
