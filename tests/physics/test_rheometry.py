@@ -170,9 +170,10 @@ def test_zero_flow_equilibrium_stress_is_isotropic():
 
 
 @pytest.mark.validation
-@pytest.mark.slow
 def test_zero_flow_equilibrium_kinetic_part_is_minus_n_kT_small_dt():
-    # at the paper's dt = 1e-4 (the kinetic temperature is within 2 % of kT)
+    """At the paper's dt = 1e-4 the kinetic temperature is within 2 % of kT
+    and the stress is isotropic (30 000 steps of a 4 x 4 box, ~15 s: cheap
+    enough for CI, where it runs since 2026-12-24)."""
     sim, samp, kts, n = equilibrium_stress(edge=4.0, steps=30000, dt=1e-4, period=10)
     out = check_equilibrium(samp, kts, n, kT_tol=0.02)
     RESULTS["equilibrium_dt_1e-4"] = out
