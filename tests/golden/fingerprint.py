@@ -21,6 +21,7 @@ import sys
 import tempfile
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,17 +58,17 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def folder_fingerprint(run_dir: Path) -> dict[str, str]:
-    """Hashes of the final state, results (less performance) and time series."""
+def folder_fingerprint(run_dir: Path) -> dict[str, Any]:
+    """Hashes of the final state, results (less performance) and time series,
+    and a short hash of each state array (``arrays``)."""
     h = hashlib.sha256()
     arrays = {}
     with np.load(run_dir / "final_state.npz") as z:
         for key in sorted(z.files):
             a = np.ascontiguousarray(z[key])
-            head = f"{key}:{a.dtype.str}:{a.shape}".encode()
-            h.update(head)
-            h.update(a.tobytes())
-            arrays[key] = _sha(head + a.tobytes())[:16]
+            data = f"{key}:{a.dtype.str}:{a.shape}".encode() + a.tobytes()
+            h.update(data)
+            arrays[key] = _sha(data)[:16]
     res = json.loads((run_dir / "results.json").read_text())
     res.pop("performance", None)
     res.get("results", {}).pop("performance", None)
@@ -97,7 +98,7 @@ def describe_mismatch(got: dict, want: dict) -> str:
     return text
 
 
-def run_example(path: Path, out: Path) -> dict[str, str]:
+def run_example(path: Path, out: Path) -> dict[str, Any]:
     """Run ``path`` for :func:`steps_for` steps into ``out``; its fingerprint."""
     from vrheo.cli.main import main
 

@@ -374,11 +374,12 @@ def test_melt_relaxation_times_set_the_onset_of_shear_thinning():
     # the longest Rouse time of a discrete N-bead chain goes as
     # 1 / sin^2(pi / 2N): tau(4)/tau(2) = sin^2(pi/4) / sin^2(pi/8) = 3.41
     rouse = math.sin(math.pi / 4) ** 2 / math.sin(math.pi / 8) ** 2
+    n_sigma = t_sigma(len(seeds) - 1)
     check_close("tau_R(4)/tau_R(2) vs Rouse", ratio_of(tau4, tau2), rouse, 0.6,
-                n_sigma=t_sigma(len(seeds) - 1))  # fmt: skip
+                n_sigma=n_sigma)  # fmt: skip
     # Wi = gamma_dot tau_R < 1 at gamma_dot = 1 for N = 4 (Newtonian plateau)
     check_greater("1 - tau_R(4) * 1", MeanWithError(1.0 - tau4.mean, tau4.sem), 0.0,
-                  n_sigma=t_sigma(len(seeds) - 1))  # fmt: skip
+                  n_sigma=n_sigma)  # fmt: skip
 
 
 def extension_measurement(
