@@ -176,3 +176,40 @@ def test_one_pass_build_equals_the_two_pass_build(rng, dim, edges, n, offset):
     if dim == 2:
         ref = brute_force_pairs(pos2, L, dim, rc + 0.1, le_offset=offset)
         np.testing.assert_array_equal(nl.pairs(), ref)
+
+
+@pytest.mark.parametrize(
+    ("dim", "edges", "n", "offset"),
+    [
+        (2, (4.0, 3.0, 1.0), 400, 0.0),
+        (2, (4.0, 3.0, 1.0), 400, 1.3),  # Lees-Edwards: whole x rows scanned
+        (3, (4.0, 3.0, 2.5), 600, 0.0),
+        (3, (26.0, 26.0, 26.0), 70_000, 0.0),  # 16-bit list with far entries
+    ],
+)
+def test_rows_list_the_pairs_within_r_cut_first(rng, dim, edges, n, offset):
+    """Each row holds the pairs within r_cut at build time first, then the
+    skin's, each group in the order of a plain scan (the pair passes' skip
+    branch is then predictable): the list is the stable partition of the
+    list that a build with the whole radius as its cutoff gives."""
+    L = np.array(edges)
+    rc, skin = (0.8, 0.3) if n < 10_000 else (0.5, 0.1)
+    pos = random_positions(rng, L, dim, n)
+    nl = NeighborList(L, dim, rc, skin, n)
+    pos = pos[nl.cell_order(pos)]
+    nl.build(pos, le_offset=offset)
+    plain = NeighborList(L, dim, rc + skin, 0.0, n)
+    plain.build(pos, le_offset=offset)
+    np.testing.assert_array_equal(nl.start, plain.start)
+    j, rows = plain.idx, np.repeat(np.arange(n), plain.counts)
+    d = pos[rows] - pos[j]
+    if offset:
+        d[:, 0] -= np.round(d[:, 1] / L[1]) * offset
+    d -= L * np.round(d / L)
+    inside = (d[:, :dim] ** 2).sum(axis=1) < rc**2
+    assert 0.05 < 1.0 - inside.mean() < 0.8
+    # stable partition of each row: sort by (row, outside), keeping the order
+    want = j[np.lexsort((~inside, rows))]
+    np.testing.assert_array_equal(nl.idx, want)
+    if n > 10_000:
+        assert nl.fstart[-1] > 0

@@ -2,11 +2,15 @@
 
 Half lists in CSR form: particle ``i`` holds every ``j > i`` with
 ``|r_ij| < r_cut + skin`` at build time, in a deterministic order (stencil
-cells in fixed order, particles by index), so each pair is listed once. The
-pair passes add a pair's share to both ends, running the coloured blocks of
-``neighbors.blocks`` (built with the list) one colour at a time: no races,
-and results that do not depend on the thread count. The list stays valid
-while no particle has moved more than ``skin / 2`` since the build.
+cells in fixed order, particles by index), so each pair is listed once. A
+row lists the pairs within ``r_cut`` at build time first, then the skin's,
+each group in scan order: the pair passes skip the pairs beyond ``r_cut``
+(a fifth to a half of the 3D entries, by the skin), and grouped that branch
+is predictable. The pair passes add a pair's share to both ends, running
+the coloured blocks of ``neighbors.blocks`` (built with the list) one colour
+at a time: no races, and results that do not depend on the thread count.
+The list stays valid while no particle has moved more than ``skin / 2``
+since the build.
 
 Lees-Edwards boxes pass ``le_offset`` (the x shift of the image above the top
 y face); it is zero for a plain periodic box.
@@ -146,15 +150,17 @@ BUILD_CHUNKS = 32
 
 @njit(parallel=True, cache=True)
 def scan_into_chunks(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
     chunk_rows, chunk_base, far_base, off, far, counts, far_counts, compact,
+    skin_off, skin_far,
 ):  # fmt: skip
     """One pass over the rows: chunk ``c`` (rows ``chunk_rows[c]`` to
     ``chunk_rows[c+1]``) writes its rows one after the other into
     ``off[chunk_base[c]:chunk_base[c+1]]`` (its far entries into
     ``far[far_base[c]:far_base[c+1]]``) and sets ``counts``, ``far_counts``
-    of every row, also past a full region. Returns the number of chunks whose
-    entries did not fit (parallel over chunks)."""
+    of every row, also past a full region. ``skin_off[c]``, ``skin_far[c]``
+    hold a row's skin entries while it is scanned (``_scan``). Returns the
+    number of chunks whose entries did not fit (parallel over chunks)."""
     n_chunks = chunk_base.shape[0] - 1
     full = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
@@ -163,8 +169,8 @@ def scan_into_chunks(
         for i in range(chunk_rows[c], chunk_rows[c + 1]):
             k, f = _scan(
                 i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles,
-                rc2, off, far, cur, fcur, chunk_base[c + 1], far_base[c + 1],
-                compact,
+                rc2, rin2, off, far, cur, fcur, chunk_base[c + 1],
+                far_base[c + 1], compact, skin_off[c], skin_far[c],
             )  # fmt: skip
             counts[i] = k
             far_counts[i] = f
@@ -192,27 +198,32 @@ def compact_chunks(arr, chunk_base, row_start, chunk_rows):
 
 @njit(parallel=True, cache=True)
 def fill_neighbors(
-    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, start,
-    off, fstart, far, compact,
+    pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
+    chunk_rows, start, off, fstart, far, compact, skin_off, skin_far,
 ):  # fmt: skip
     """Write the neighbours j > i of i into ``off[start[i]:start[i+1]]`` (and
-    the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring)."""
-    n = pos.shape[0]
-    for i in prange(n):
-        _scan(
-            i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2,
-            off, far, start[i], fstart[i], start[i + 1], fstart[i + 1], compact,
-        )  # fmt: skip
+    the far ones into ``far[fstart[i]:fstart[i+1]]``, module docstring),
+    parallel over the chunks of ``scan_into_chunks``."""
+    for c in prange(chunk_rows.shape[0] - 1):
+        for i in range(chunk_rows[c], chunk_rows[c + 1]):
+            _scan(
+                i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles,
+                rc2, rin2, off, far, start[i], fstart[i], start[i + 1],
+                fstart[i + 1], compact, skin_off[c], skin_far[c],
+            )  # fmt: skip
 
 
 @njit(inline="always", cache=True)
 def _scan(
-    i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, off,
-    far, offset, far_offset, limit, far_limit, compact,
+    i, pos, L, dim, le_offset, nc, reach, cell_start, cell_particles, rc2, rin2,
+    off, far, offset, far_offset, limit, far_limit, compact, skin_off, skin_far,
 ):  # fmt: skip
     """Row ``i``: the listed ``j > i`` written from ``off[offset]`` (far
-    ones from ``far[far_offset]``), entries at or past ``limit``
-    (``far_limit``) counted but not written. Returns ``(count, n_far)``."""
+    ones from ``far[far_offset]``), those within ``sqrt(rin2)`` first, then
+    the rest (held in ``skin_off``, ``skin_far`` during the scan, which must
+    hold a row's candidates), each group in scan order; entries at or past
+    ``limit`` (``far_limit``) counted but not written. Returns
+    ``(count, n_far)``."""
     xi = pos[i, 0]
     yi = pos[i, 1]
     zi = pos[i, 2]
@@ -227,8 +238,10 @@ def _scan(
     # With a Lees-Edwards offset the x-neighbours of a cell across the y face
     # are shifted: scan the whole x row there (simple and rare).
     le = le_offset != 0.0
-    count = 0
-    n_far = 0
+    n_in = 0  # entries within sqrt(rin2), and the far ones among them
+    f_in = 0
+    n_skin = 0  # the others, held in skin_off / skin_far
+    f_skin = 0
     for a in range(nz):
         zc = (cz + oz + a) % nc[2]
         for b in range(ny):
@@ -247,34 +260,42 @@ def _scan(
                     j = cell_particles[s]
                     if j <= i:  # half list: the pair is listed at its lower index
                         continue
+                    xj, yj, zj = pos[j, 0], pos[j, 1], pos[j, 2]
                     dx, dy, dz, cr = minimum_image(
-                        xi,
-                        yi,
-                        zi,
-                        pos[j, 0],
-                        pos[j, 1],
-                        pos[j, 2],
-                        L,
-                        dim,
-                        le_offset,
+                        xi, yi, zi, xj, yj, zj, L, dim, le_offset
                     )
-                    if dx * dx + dy * dy + dz * dz < rc2:
-                        o = j - i
-                        at = offset + count
-                        if not compact:
-                            if at < limit:
-                                off[at] = j
-                        elif o <= MAX_OFFSET:
-                            if at < limit:
-                                off[at] = o
-                        else:
-                            if at < limit:
-                                off[at] = 0
-                            if far_offset + n_far < far_limit:
-                                far[far_offset + n_far] = j
-                            n_far += 1
-                        count += 1
-    return count, n_far
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 >= rc2:
+                        continue
+                    o = j - i
+                    is_far = compact and o > MAX_OFFSET
+                    v = j if not compact else (0 if is_far else o)
+                    if r2 < rin2:
+                        at = offset + n_in
+                        if at < limit:
+                            off[at] = v
+                        if is_far:
+                            if far_offset + f_in < far_limit:
+                                far[far_offset + f_in] = j
+                            f_in += 1
+                        n_in += 1
+                    else:
+                        skin_off[n_skin] = v
+                        n_skin += 1
+                        if is_far:
+                            skin_far[f_skin] = j
+                            f_skin += 1
+    _append(off, offset + n_in, limit, skin_off, n_skin)
+    _append(far, far_offset + f_in, far_limit, skin_far, f_skin)
+    return n_in + n_skin, f_in + f_skin
+
+
+@njit(inline="always", cache=True)
+def _append(dst, at, limit, src, n):
+    """``dst[at:at + n] = src[:n]``, the entries at or past ``limit`` not
+    written (a row's skin entries after its inside ones)."""
+    for q in range(min(n, limit - at)):
+        dst[at + q] = src[q]
 
 
 @njit(cache=True)
@@ -396,7 +417,10 @@ class NeighborList:
         self._grow("off", int(chunk_base[-1]))
         self._grow("far", int(far_base[-1]))
         args = (pos, self.L, self.dim, le_offset, c.nc, c.reach, c.cell_start)
-        args += (c.cell_particles, rc2)
+        args += (c.cell_particles, rc2, self.r_cut * self.r_cut)
+        skin_off, skin_far = self._skin_scratch(
+            chunk_rows.shape[0] - 1, le_offset != 0.0
+        )
         n_full = scan_into_chunks(
             *args,
             chunk_rows,
@@ -407,6 +431,8 @@ class NeighborList:
             self.counts,
             self.far_counts,
             self.compact,
+            skin_off,
+            skin_far,
         )
         self.start[0] = 0
         np.cumsum(self.counts, out=self.start[1:])
@@ -423,8 +449,9 @@ class NeighborList:
             if n_far > self.far.shape[0]:
                 self._grow("far", int(n_far * 1.05) + 16)
             fill_neighbors(
-                *args, self.start, self.off, self.fstart, self.far, self.compact
-            )
+                *args, chunk_rows, self.start, self.off, self.fstart, self.far,
+                self.compact, skin_off, skin_far,
+            )  # fmt: skip
             self.n_second_passes += 1
         self._chunk_last_rows = np.diff(chunk_rows)
         self._chunk_entries = np.diff(self.start[chunk_rows])
@@ -468,6 +495,27 @@ class NeighborList:
             chunk_rows,
             _regions(expected, CHUNK_HEADROOM, 64),
             _regions(expected_far, CHUNK_HEADROOM, 16),
+        )
+
+    def _skin_scratch(
+        self, n_chunks: int, sliding: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each build chunk's buffers for a row's skin entries during its
+        scan: ``(n_chunks, m)`` of the list's dtype and of int32, with ``m``
+        the most candidates a row can have (the stencil's cells, a whole x
+        row of cells across a sliding face, times the fullest cell's
+        particles), so that a row never overflows them."""
+        c = self.cells
+        cells = 1
+        for k in range(self.dim):
+            cells *= min(int(c.nc[k]), 2 * c.reach + 1)
+        if sliding:
+            cells = cells // min(int(c.nc[0]), 2 * c.reach + 1) * int(c.nc[0])
+        most = int(np.diff(c.cell_start).max())
+        m = max(1, min(most * cells, self.counts.shape[0]))
+        return (
+            np.empty((n_chunks, m), dtype=self._off_dtype),
+            np.empty((n_chunks, m), dtype=np.int32),
         )
 
     def _grow(self, name: str, size: int) -> None:
