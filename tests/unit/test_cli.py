@@ -574,6 +574,40 @@ def _start(args, cwd):
     )  # fmt: skip
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_swallowed_ctrl_c_is_raised_again_at_the_next_progress_report():
+    """CPython drops a KeyboardInterrupt raised inside a weakref callback
+    ("Exception ignored"); the latch remembers it and the progress callback
+    raises it again, so the run stops instead of going on to its end."""
+    import gc
+    import signal
+    import weakref
+
+    from vrheo.cli.console import NoProgress
+    from vrheo.cli.interrupt import LatchedProgress, SigintLatch
+
+    class Thing:
+        pass
+
+    def callback(_ref):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(1000):  # bytecode, where the handler runs
+            pass
+
+    previous = signal.getsignal(signal.SIGINT)
+    with SigintLatch() as latch:
+        prog = LatchedProgress(NoProgress(), latch)
+        prog(None)  # nothing seen yet: no interrupt
+        thing = Thing()
+        ref = weakref.ref(thing, callback)
+        del thing  # the callback runs; its KeyboardInterrupt is swallowed
+        gc.collect()
+        assert ref() is None and latch.seen
+        with pytest.raises(KeyboardInterrupt):
+            prog(None)
+    assert signal.getsignal(signal.SIGINT) is previous
+
+
 def test_ctrl_c_exits_130_and_the_run_resumes(tmp_path):
     # long enough that the signal comes while it runs (the rest is resumed)
     f = write(tmp_path, SMALL.format(steps=12000, ckpt=100, traj=0))

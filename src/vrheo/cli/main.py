@@ -34,14 +34,24 @@ from .console import debug as _debug
 from .console import err as _err
 from .console import fmt as _fmt
 from .console import out as _out
-from .console import progress as _progress
+from .console import progress as _console_progress
 from .console import setup_logging
 from .console import warn as _warn
+from .interrupt import LatchedProgress, SigintLatch
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+
+#: the SIGINT latch of the running ``main`` (None outside it)
+_LATCH: list[SigintLatch] = []
+
+
+def _progress(label: str) -> LatchedProgress:
+    """The console's progress display, raising a swallowed Ctrl-C again
+    (``cli.interrupt``)."""
+    return LatchedProgress(_console_progress(label), _LATCH[-1] if _LATCH else None)
 
 
 # -- loading ------------------------------------------
@@ -645,10 +655,15 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("default")
         warnings.showwarning = lambda m, *a, **k: _warn(str(m))  # one line each
         try:
-            rc = int(args.fn(args))
+            with SigintLatch() as latch:
+                _LATCH.append(latch)
+                rc = int(args.fn(args))
         except MissingPackage as exc:  # raised before anything is written
             _err(str(exc))
             return EXIT_BAD_INPUT
+        finally:
+            if _LATCH:
+                _LATCH.pop()
     if rc == EXIT_INTERRUPTED:
         _forget_unhandled_interrupt()
     return rc
