@@ -254,13 +254,14 @@ def green_kubo(dt: float, steps: int, seed: int, blocks: int = 8) -> dict:
 
 @pytest.mark.validation
 def test_green_kubo_viscosity_ci():
-    """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 80 000 steps in
+    """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 160 000 steps in
     32 blocks, integral to t = 0.05 (where it has reached its plateau):
     eta_0 = the fluid's eta; CI precision 20 %, as the slow test (target
     5 %: not resolved). The error of a Green-Kubo integral is set by the run
-    length (~4.4 % here, so 3 sigma of Student's t is ~15 %): a 15 % bound
-    failed on trajectories whose error came out a little larger."""
-    res = green_kubo(5e-4, 81000, run_seed(500), blocks=32)
+    length: 80 000 steps gave 4.4-6.1 % on different trajectories, whose 3
+    Student-t errors (0.146-0.201) reached the bound; twice the run gives
+    about 0.7 of that."""
+    res = green_kubo(5e-4, 161000, run_seed(500), blocks=32)
     r = mwe(res["eta_0_green_kubo_over_eta"])
     print(f"\nGreen-Kubo eta_0/eta_in = {r}")
     check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.20,
