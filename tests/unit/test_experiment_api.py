@@ -133,3 +133,38 @@ def test_remove_takes_an_operation_out_of_the_loop(fluid_sim_factory):
         sim.remove(probe)
     with pytest.raises(AttributeError):
         sim.operations.append(probe)  # read-only: use add and remove
+
+
+def test_progress_estimate_is_recomputed_at_a_bounded_share_of_the_run(monkeypatch):
+    """The progress line's headline estimate is recomputed only when the
+    time since the last one is ``ESTIMATE_SPACING`` times its cost (its
+    statistics grow with the series), and once more at the end."""
+    import time
+
+    from vrheo.experiment import core
+    from vrheo.io.config import validate_experiment
+
+    cfg = validate_experiment(
+        {
+            "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+            "run": {"steps": 400, "seed": 5},
+            "measurement": {"equilibration": 20, "sample_every": 10, "bins": 4},
+        }
+    )
+    exp = core.Experiment(cfg)
+    calls = []
+
+    def slow_estimate():
+        calls.append(exp.step)
+        time.sleep(0.02)
+        return ("eta", 1.0, 0.1)
+
+    monkeypatch.setattr(exp, "main_estimate", slow_estimate)
+    reports = []
+    t0 = time.perf_counter()
+    exp.run_to(400, progress=reports.append, progress_interval=0.0)
+    wall = time.perf_counter() - t0
+    assert len(reports) > 10 and all(r.estimate == ("eta", 1.0, 0.1) for r in reports)
+    # at most one estimate per ESTIMATE_SPACING x 0.02 s, plus the first and last
+    assert len(calls) <= wall / (core.ESTIMATE_SPACING * 0.02) + 2
+    assert calls[-1] == 400

@@ -72,6 +72,32 @@ class Progress:
         )
 
 
+class _Estimate:
+    """The progress line's headline estimate, recomputed only when the time
+    since the last one is ``ESTIMATE_SPACING`` times what that one cost: the
+    statistics take longer as the series grow (~3 ms at 12 000 steps of the
+    Quickstart, O(samples)), and at a report every half second a long run
+    would spend a growing share of its wall time on them."""
+
+    def __init__(self, exp: Experiment) -> None:
+        self.exp = exp
+        self.value: tuple[str, float, float] | None = None
+        self.cost = 0.0
+        self.at = -math.inf
+
+    def get(self, now: float, final: bool) -> tuple[str, float, float] | None:
+        if final or now - self.at >= ESTIMATE_SPACING * self.cost:
+            t0 = time.perf_counter()
+            self.value = self.exp.main_estimate()
+            self.at = time.perf_counter()
+            self.cost = self.at - t0
+        return self.value
+
+
+#: the progress estimate costs at most about 1 / ESTIMATE_SPACING of a run
+ESTIMATE_SPACING = 20.0
+
+
 class Experiment:
     """A runnable experiment built from an :class:`ExperimentConfig`.
 
@@ -380,6 +406,7 @@ class Experiment:
         chunk = 10
         t_start = time.perf_counter()
         last_report = t_start
+        estimate = _Estimate(self)
         while self.step < end:
             target = min(end, self.step + chunk)
             if every:
@@ -406,7 +433,7 @@ class Experiment:
                         end=end,
                         elapsed=now - t_start,
                         steps_per_s=self.steps_timed / max(self.wall_time, 1e-12),
-                        estimate=self.main_estimate(),
+                        estimate=estimate.get(now, final=self.step >= end),
                     )
                 )
 
