@@ -44,7 +44,7 @@ EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
-#: the SIGINT latch of the running ``main`` (None outside it)
+#: the SIGINT latch of the running ``main`` (empty outside it)
 _LATCH: list[SigintLatch] = []
 
 
