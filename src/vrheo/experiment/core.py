@@ -72,6 +72,10 @@ class Progress:
         )
 
 
+#: the progress estimate costs at most about 1 / ESTIMATE_SPACING of a run
+ESTIMATE_SPACING = 20.0
+
+
 class _Estimate:
     """The progress line's headline estimate, recomputed only when the time
     since the last one is ``ESTIMATE_SPACING`` times what that one cost: the
@@ -92,10 +96,6 @@ class _Estimate:
             self.at = time.perf_counter()
             self.cost = self.at - t0
         return self.value
-
-
-#: the progress estimate costs at most about 1 / ESTIMATE_SPACING of a run
-ESTIMATE_SPACING = 20.0
 
 
 class Experiment:

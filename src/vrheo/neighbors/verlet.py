@@ -506,13 +506,13 @@ class NeighborList:
         row of cells across a sliding face, times the fullest cell's
         particles), so that a row never overflows them."""
         c = self.cells
-        cells = 1
-        for k in range(self.dim):
-            cells *= min(int(c.nc[k]), 2 * c.reach + 1)
-        if sliding:
-            cells = cells // min(int(c.nc[0]), 2 * c.reach + 1) * int(c.nc[0])
+        per_axis = [
+            stencil_range.py_func(int(c.nc[k]), c.reach)[1] for k in range(self.dim)
+        ]
+        if sliding:  # rows across a sliding face scan their whole x row
+            per_axis[0] = int(c.nc[0])
         most = int(np.diff(c.cell_start).max())
-        m = max(1, min(most * cells, self.counts.shape[0]))
+        m = max(1, min(most * math.prod(per_axis), self.counts.shape[0]))
         return (
             np.empty((n_chunks, m), dtype=self._off_dtype),
             np.empty((n_chunks, m), dtype=np.int32),
