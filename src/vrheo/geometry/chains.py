@@ -96,6 +96,9 @@ def random_walk_chains(
     rng = np.random.default_rng(seed)
     n = len(nbrs)
     free = np.ones(n, dtype=bool)
+    # free_degree[i]: free neighbours of site i, kept up to date as chains are
+    # placed, so that a melt's start costs O(n) array work, not O(n) Python
+    free_degree = np.array([v.size for v in nbrs], dtype=np.int64)
     chains = np.empty((n_chains, N), dtype=np.int64)
     for c in range(n_chains):
         placed = None
@@ -106,7 +109,7 @@ def random_walk_chains(
             if n_chains * N == n:
                 # melt: start from the most constrained free sites (keeps the
                 # free region connected, Warnsdorff)
-                deg = np.array([np.count_nonzero(free[nbrs[i]]) for i in idx])
+                deg = free_degree[idx]
                 idx = idx[deg == deg.min()]
             placed = _walk(int(idx[rng.integers(idx.size)]), N, nbrs, free, rng)
             if placed is not None:
@@ -114,6 +117,8 @@ def random_walk_chains(
         if placed is None:
             return None
         chains[c] = placed
+        for s in placed:  # a failed walk frees its sites again: no update
+            free_degree[nbrs[s]] -= 1
     return chains
 
 
