@@ -20,6 +20,7 @@ from .fig11 import FIG11
 from .fig12 import FIG12
 from .shear import FIG5, FIG6
 from .threed import ITEM as THREED
+from .threed_melt import ITEM as THREED_MELT
 
 #: every item, by name
 ITEMS: dict[str, Item] = {
@@ -37,6 +38,7 @@ ITEMS: dict[str, Item] = {
         FIG12,
         STAGNATION,
         THREED,
+        THREED_MELT,
     )
 }
 
