@@ -4,7 +4,8 @@ boundary condition, each point beside the same melt's Lees-Edwards value.
 Three runs per melt and rate: the boundary condition with the centre-of-mass
 chain reset (``flow.chain_imposition = "centre_of_mass"``, the default), the
 boundary condition with the bead-by-bead reset (``"beads"``, the bias the
-chain-aware reset removes), and Lees-Edwards in a 4 x 4 box (the reference).
+chain-aware reset removes), and Lees-Edwards in a 4 x 4 box (12 x 12 at
+gamma_dot = 10; the reference).
 Quantities: the shear viscosity eta = sigma_xy/gamma_dot, the chains' part
 (the bond virial's sigma_xy/gamma_dot), N1, <theta> and <R^2> of the chains
 whose centre is in the core (the whole box for Lees-Edwards). Agreement is
@@ -33,9 +34,22 @@ CHAINS = (2, 4)
 RATES = (0.3, 1.0, 3.0, 10.0)
 #: run lengths [steps] where the default (24 000) leaves the stress unresolved
 STEPS = {0.3: 60000}
-#: the boundary-condition cell at rates where the default one reaches Ma 0.5
-#: at its shell (U = gamma_dot (l/2 + l_bc), c = 80): a smaller core
-SMALL_CELL = {10.0: {"geometry.l": 2.4}}
+#: both methods at rates where the paper's c = 80 takes the cell's shell to
+#: Ma 0.5 (U = gamma_dot (l/2 + l_bc)): c = 160 (Ma 0.25), its dt, a longer
+#: run. A smaller core (3h) at c = 80 was not a converged rheometer
+#: (docs/paper.md, "Fig. 11")
+FAST_FLUID = {
+    10.0: {
+        "fluid.c": 160.0,
+        "run.dt": 4e-4,
+        "run.steps": 30000,
+        "measurement.equilibration": 5000,
+    }
+}
+#: the Lees-Edwards box where the 4 x 4 one holds the stretched chains too
+#: tightly: at gamma_dot = 10 the N = 4 melt reads 3.6 % (eta) to 6.2 % (its
+#: chains' part) low in 4 x 4 against 12 x 12, and 8 x 8 is within 1.3 %
+LE_BOX = {10.0: {"geometry.l": 12.0}}
 METHODS = ("com", "beads", "le")
 LABEL = {
     "com": "BC, centre-of-mass reset",
@@ -55,10 +69,11 @@ QUANTITIES = (
 def _point(n: int, rate: float, method: str, quick: bool) -> dict[str, Any]:
     keys: dict[str, Any] = {"fluid.chains.N": n, "flow.gamma_dot": rate}
     keys["run.steps"] = STEPS.get(rate, 24000)
+    keys |= FAST_FLUID.get(rate, {})
     if method == "beads":
         keys["flow.chain_imposition"] = "beads"
-    if method != "le":
-        keys |= SMALL_CELL.get(rate, {})
+    if method == "le":
+        keys |= LE_BOX.get(rate, {})
     if quick:
         keys |= {"run.steps": 200, "measurement.equilibration": 50}
         if method != "le":
