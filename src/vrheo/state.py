@@ -11,6 +11,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .geometry.box import Box
+from .geometry.reorder import take_rows
 
 PER_PARTICLE = (
     "pos",
@@ -106,8 +107,9 @@ class State:
 
     def permute(self, order: np.ndarray) -> None:
         """Reorder every per-particle array by ``order`` (new row k = old order[k])."""
+        order = np.ascontiguousarray(order, dtype=np.int64)
         for name in PER_PARTICLE:
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+            setattr(self, name, take_rows(getattr(self, name), order))
         self.index_of_tag[self.tag] = np.arange(self.n, dtype=np.int64)
 
     def by_tag(self, name: str) -> np.ndarray:

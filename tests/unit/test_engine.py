@@ -203,3 +203,22 @@ def test_recommended_coefficients():
     # general zeta: eta = a/2 + b/(2(D+2))
     g = vr.SDPDFluid(dim=3, h=0.8, eta=3.0, zeta=1.0)
     assert g.a / 2 + g.b / 10 == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(
+    "shape,dtype",
+    [((257, 3), np.float64), ((257,), np.float64), ((257,), np.int64),
+     ((257,), np.int32), ((257,), np.uint8)],
+)  # fmt: skip
+def test_state_permutation_kernel_equals_numpy_fancy_index(shape, dtype):
+    """``take_rows`` (the state's parallel re-sort) copies rows exactly as
+    ``src[order]``, into a new C-contiguous array."""
+    from vrheo.geometry.reorder import take_rows
+
+    rng = np.random.default_rng(3)
+    src = (rng.standard_normal(shape) * 50).astype(dtype)
+    order = rng.permutation(shape[0])
+    out = take_rows(src, order)
+    assert out.dtype == src.dtype and out.flags.c_contiguous
+    assert np.array_equal(out, src[order])
+    assert not np.shares_memory(out, src)
