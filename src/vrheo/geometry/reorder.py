@@ -30,7 +30,7 @@ def _take_2d(src, order, out):
 
 def take_rows(src: np.ndarray, order: np.ndarray) -> np.ndarray:
     """A new C-contiguous array with rows ``src[order]`` (1D or 2D ``src``)."""
-    out = np.empty((order.shape[0],) + src.shape[1:], dtype=src.dtype)
+    out = np.empty((order.shape[0], *src.shape[1:]), dtype=src.dtype)
     if src.ndim == 1:
         _take_1d(src, order, out)
     elif src.ndim == 2:
