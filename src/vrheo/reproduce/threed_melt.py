@@ -33,6 +33,10 @@ from .fig11 import QUANTITIES
 BC, LE = "melt_shear_bc_3d.toml", "melt_shear_lees_edwards_3d.toml"
 #: seeds of the Lees-Edwards reference (its mean)
 LE_SEEDS = (1, 2)
+#: the paper's 2D statements that read otherwise in 3D: <theta>, the angle
+#: of the end-to-end vector to the flow axis, is 1 rad = 57.3 deg on average
+#: for isotropic chains in 3D (45 deg in 2D)
+PAPER_3D = {"chain_theta_deg": "57.3 deg at rest in 3D, falling as chains align"}
 
 
 def _points(quick: bool) -> dict[str, dict[str, Any]]:
@@ -63,6 +67,7 @@ def run_3d_melt(quick: bool, out: Path, workers: int) -> ItemResult:
     rows: list[Row] = []
     data: dict[str, Any] = {"gamma_dot": rate}
     for key, label, paper in (*QUANTITIES, ("N2", "N2", "small, negative")):
+        paper = PAPER_3D.get(key, paper)
         bc = value(res["bc"], key) if key in res["bc"] else (math.nan, None)
         le = _le_mean(res, key)
         data[key] = {"bc": bc, "le": le}
