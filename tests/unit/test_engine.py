@@ -222,3 +222,5 @@ def test_state_permutation_kernel_equals_numpy_fancy_index(shape, dtype):
     assert out.dtype == src.dtype and out.flags.c_contiguous
     assert np.array_equal(out, src[order])
     assert not np.shares_memory(out, src)
+    with pytest.raises(IndexError):
+        take_rows(src, np.array([0, shape[0]]))
