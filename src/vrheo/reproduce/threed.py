@@ -45,6 +45,12 @@ EXTENSIONS = (
 )
 
 
+#: the quick variants of the 3D items: the CI set-up of the 3D imposition
+#: (8000 particles) and 40 steps
+QUICK_BC_BOX = {"geometry.l": 1.6, "geometry.l_bc": 0.8, "geometry.l_0": 0.4}
+QUICK_RUN = {"run.steps": 40, "measurement.equilibration": 10}
+
+
 def _points(quick: bool) -> dict[str, dict[str, Any]]:
     """The runs: BC shear, planar, uniaxial, and the LE reference's seeds."""
     points = {"shear_bc": base_config(BC)}
@@ -58,12 +64,10 @@ def _points(quick: bool) -> dict[str, dict[str, Any]]:
         points[f"{name}_bc"] = with_keys(base_config(BC), keys)
     for seed in LE_SEEDS:
         points[_le_name(seed)] = with_keys(base_config(LE), {"run.seed": seed})
-    if quick:  # the CI set-up of the 3D imposition: 8000 particles
-        tiny = {"run.steps": 40, "measurement.equilibration": 10}
-        bc_box = {"geometry.l": 1.6, "geometry.l_bc": 0.8, "geometry.l_0": 0.4}
+    if quick:
         for name in points:
-            box = {} if name.startswith("shear_le") else bc_box
-            points[name] = with_keys(points[name], tiny | box)
+            box = {} if name.startswith("shear_le") else QUICK_BC_BOX
+            points[name] = with_keys(points[name], QUICK_RUN | box)
     return points
 
 

@@ -29,6 +29,7 @@ from .core import (
     with_keys,
 )
 from .fig11 import QUANTITIES
+from .threed import QUICK_BC_BOX, QUICK_RUN
 
 BC, LE = "melt_shear_bc_3d.toml", "melt_shear_lees_edwards_3d.toml"
 #: seeds of the Lees-Edwards reference (its mean)
@@ -44,14 +45,10 @@ def _points(quick: bool) -> dict[str, dict[str, Any]]:
     points = {"bc": base_config(BC)}
     for seed in LE_SEEDS:
         points[f"le_s{seed}"] = with_keys(base_config(LE), {"run.seed": seed})
-    if quick:  # the CI box of the 3D imposition (8000 beads), 40 steps
-        tiny = {"run.steps": 40, "measurement.equilibration": 10}
-        points["bc"] = with_keys(
-            points["bc"],
-            tiny | {"geometry.l": 1.6, "geometry.l_bc": 0.8, "geometry.l_0": 0.4},
-        )
-        for seed in LE_SEEDS:
-            points[f"le_s{seed}"] = with_keys(points[f"le_s{seed}"], tiny)
+    if quick:  # the 3D item's quick box (8000 beads) and run
+        for name in points:
+            box = QUICK_BC_BOX if name == "bc" else {}
+            points[name] = with_keys(points[name], QUICK_RUN | box)
     return points
 
 
