@@ -1,11 +1,14 @@
 """Paper Fig. 12: dilute FENE solutions (phi_p = 0.1, lambda_max = 1.5 h) in
-simple shear at gamma_dot = 1, N = 2 to 16 beads per chain, through the
+simple shear at gamma_dot = 1, N = 2 to 32 beads per chain, through the
 boundary condition, each point beside the same solution's Lees-Edwards value.
 
 Three runs per chain length: the boundary condition (the centre-of-mass
 chain reset of the shell, chains counted when their centre is in the
-measured region, 1 h inside the core's edges), Lees-Edwards in a 6.4 x 6.4
-box (the reference), and the same box at rest (``<R^2>_0``). Quantities:
+measured region, 1 h inside the core's edges), Lees-Edwards (the reference),
+and the same box at rest (``<R^2>_0``). Chains of N <= 8 run in a core of
+10 h and a 6.4 x 6.4 Lees-Edwards box; N = 16 and 32, whose chains are as
+long as the shell and half the small core, in a core of 20 h and a 12.8 x
+12.8 box (``CELL``). Quantities:
 <theta> (the chains' mean orientation to x), <R^2> and <R^2>/<R^2>_0 (the
 stretch over the rest value), and eta. Agreement is within 5 % or 2
 combined standard errors; the regime change is where <R^2>/<R^2>_0 leaves 1
@@ -31,10 +34,21 @@ from .core import (
 )
 
 BC, LE = "solution_shear_bc.toml", "solution_shear_lees_edwards.toml"
-CHAINS = (2, 4, 8, 16)
+CHAINS = (2, 4, 8, 16, 32)
 #: run lengths and equilibration [steps]: longer chains relax more slowly
 #: (Rouse time ~ N^2; 8 time units left N = 16 short of its rest size)
-STEPS = {2: (24000, 8000), 4: (24000, 8000), 8: (48000, 12000), 16: (96000, 24000)}
+STEPS = {
+    2: (24000, 8000),
+    4: (24000, 8000),
+    8: (48000, 12000),
+    16: (96000, 24000),
+    32: (240000, 48000),
+}
+#: (BC core length l, Lees-Edwards box side) by chain length: the files'
+#: cell for N <= 8; twice the core and the box for the long chains
+#: (R ~ 3.5 at N = 16 in shear against a shell of 1.6 and a 6.4 box that read
+#: its eta 7 % low)
+CELL = {2: (8.0, 6.4), 4: (8.0, 6.4), 8: (8.0, 6.4), 16: (16.0, 12.8), 32: (16.0, 12.8)}
 METHODS = ("bc", "le", "rest")
 LABEL = {"bc": "BC", "le": "Lees-Edwards", "rest": "at rest"}
 #: (results key, row label, paper's statement)
@@ -49,6 +63,7 @@ def _point(n: int, method: str, quick: bool) -> dict[str, Any]:
     steps, eq = STEPS[n]
     keys: dict[str, Any] = {"fluid.chains.N": n, "run.steps": steps}
     keys["measurement.equilibration"] = eq
+    keys["geometry.l"] = CELL[n][0 if method == "bc" else 1]
     if method == "rest":
         keys["flow"] = {"preset": "none"}
     if quick:
