@@ -8,11 +8,13 @@ shear rate du/dy and returns sigma_xy. The result is compared with the
 analytic start-up series and the steady Poiseuille profile for the fluid's
 own viscosity (1.041 x the input eta: docs/validation.md).
 
-    python examples/hmm_channel.py --quick          # ~1 minute, 4 faces
-    python examples/hmm_channel.py --workers 2      # the full run, ~25 min on 2 cores
+    python examples/hmm_channel.py --quick          # under a minute, 4 faces
+    python examples/hmm_channel.py --workers 2      # the full run
 
 Writes OUT/hmm_channel.json (the history and the comparison) and
-OUT/hmm_channel.png (velocity profiles against time).
+OUT/hmm_channel.png (velocity profiles against time). The recorded full run
+(docs/records/hmm_channel_newtonian.json) spent 3750 s in its cells, 63
+minutes on one shared core; two workers share the cells between them.
 """
 
 from __future__ import annotations

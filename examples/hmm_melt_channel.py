@@ -13,12 +13,15 @@ shear rate about 3), from rest.
   particles), whose halves are the channel (the velocity vanishes on y = 0
   and y = H by symmetry), replicas with different seeds.
 
-    python examples/hmm_melt_channel.py --part hmm --out OUT      # ~45 min, one core
-    python examples/hmm_melt_channel.py --part direct --out OUT   # ~4 min per replica
+    python examples/hmm_melt_channel.py --part hmm --out OUT      # ~31 min, one core
+    python examples/hmm_melt_channel.py --part direct --out OUT   # ~2.3 min per replica
     python examples/hmm_melt_channel.py --part compare --out OUT  # the table and figure
     python examples/hmm_melt_channel.py --part cell-check --out OUT  # ~5 min: the
         # cell's viscosity at rate 3 with the whole core and 1h inside its edges
     python examples/hmm_melt_channel.py --quick --out OUT         # all, ~1 minute
+
+(The recorded run, docs/records/hmm_channel_melt.json: 1877 s in the HMM
+cells, 131-143 s per direct replica.)
 """
 
 from __future__ import annotations

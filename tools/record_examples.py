@@ -48,7 +48,7 @@ def _members(folder: Path, is_sweep: bool) -> dict[str, dict]:
     if not is_sweep:
         return {"run": _quantities(json.loads((folder / "results.json").read_text()))}
     members = {}
-    for res in sorted(folder.glob("*/results.json")):
+    for res in sorted(folder.glob("members/*/results.json")):
         members[res.parent.name] = _quantities(json.loads(res.read_text()))
     return members
 
@@ -58,6 +58,7 @@ def record(name: str, workers: int) -> Path:
     path = ROOT / "examples" / f"{name}.toml"
     is_sweep = "sweep" in tomllib.loads(path.read_text())
     threads = os.environ.get("NUMBA_NUM_THREADS", str(os.cpu_count()))
+    commit = _commit()  # the code that runs, before anything can change
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / name
         cmd = ["vrheo", "sweep" if is_sweep else "run", f"examples/{name}.toml"]
@@ -72,7 +73,7 @@ def record(name: str, workers: int) -> Path:
         doc = {
             "example": name,
             "date": date.today().isoformat(),
-            "commit": _commit(),
+            "commit": commit,
             "command": " ".join(cmd),
             "threads_per_process": threads,
             "workers": workers if is_sweep else 1,

@@ -1,7 +1,7 @@
 """Every example runs for a few steps (``--steps 10``) and every sweep checks.
 
 A smoke test: each file validates, builds its system, integrates, samples and
-writes its run folder. The 3D example runs 2 steps (32768 particles).
+writes its run folder. The 3D example runs 2 steps (64 000 particles).
 """
 
 from __future__ import annotations
