@@ -8,7 +8,7 @@ measured region, 1 h inside the core's edges), Lees-Edwards (the reference),
 and the same box at rest (``<R^2>_0``). Chains of N <= 8 run in a core of
 10 h and a 6.4 x 6.4 Lees-Edwards box; N = 16 and 32, whose chains are as
 long as the shell and half the small core, in a core of 20 h and a 12.8 x
-12.8 box (``CELL``). Quantities:
+12.8 box, N = 32 in a 25.6 x 25.6 Lees-Edwards box (``CELL``). Quantities:
 <theta> (the chains' mean orientation to x), <R^2> and <R^2>/<R^2>_0 (the
 stretch over the rest value), and eta. Agreement is within 5 % or 2
 combined standard errors; the regime change is where <R^2>/<R^2>_0 leaves 1
@@ -44,11 +44,23 @@ STEPS = {
     16: (96000, 24000),
     32: (240000, 48000),
 }
-#: (BC core length l, Lees-Edwards box side) by chain length: the files'
-#: cell for N <= 8; twice the core and the box for the long chains
-#: (R ~ 3.5 at N = 16 in shear against a shell of 1.6 and a 6.4 box that read
-#: its eta 7 % low)
-CELL = {2: (8.0, 6.4), 4: (8.0, 6.4), 8: (8.0, 6.4), 16: (16.0, 12.8), 32: (16.0, 12.8)}
+#: (steps, equilibration) where one method differs: the N = 32 Lees-Edwards
+#: box of 25.6 (4x the particles, 51 chains) runs half the steps, twice the
+#: CPU time of the 12.8 box; its 36 measured time units give <R^2> to 4 % and
+#: eta to 2 %
+STEPS_BY_METHOD = {(32, "le"): (120000, 48000)}
+#: (BC core length l, Lees-Edwards box side, box side at rest) by chain
+#: length: the files' cell for N <= 8; twice the core and the box for the long
+#: chains (R ~ 3.5 at N = 16 in shear against a shell of 1.6 and a 6.4 box
+#: that read its eta 7 % low); at N = 32 (R ~ 10 in shear) a Lees-Edwards box
+#: of 25.6, since the 12.8 box read <R^2> 41 % and eta 15 % below it
+CELL = {
+    2: (8.0, 6.4, 6.4),
+    4: (8.0, 6.4, 6.4),
+    8: (8.0, 6.4, 6.4),
+    16: (16.0, 12.8, 12.8),
+    32: (16.0, 25.6, 12.8),
+}
 METHODS = ("bc", "le", "rest")
 LABEL = {"bc": "BC", "le": "Lees-Edwards", "rest": "at rest"}
 #: (results key, row label, paper's statement)
@@ -60,10 +72,10 @@ QUANTITIES = (
 
 
 def _point(n: int, method: str, quick: bool) -> dict[str, Any]:
-    steps, eq = STEPS[n]
+    steps, eq = STEPS_BY_METHOD.get((n, method), STEPS[n])
     keys: dict[str, Any] = {"fluid.chains.N": n, "run.steps": steps}
     keys["measurement.equilibration"] = eq
-    keys["geometry.l"] = CELL[n][0 if method == "bc" else 1]
+    keys["geometry.l"] = CELL[n][METHODS.index(method)]
     if method == "rest":
         keys["flow"] = {"preset": "none"}
     if quick:
