@@ -65,3 +65,18 @@ def test_droplet_models():
     ts = {"time": t, "tracer_a": 2 * np.sqrt(gx), "tracer_b": 2 * np.sqrt(gy)}
     assert diffusion_fit(ts, rate) == pytest.approx(ds, rel=1e-3)
     assert affine_diffusive_D(t, rate, g0, ds)[-1] < np.tanh(rate * t[-1])
+
+
+def test_fig12_cell_grows_with_the_chains():
+    """The long chains run in a larger cell (docs/paper.md, Fig. 12): N = 32
+    by Lees-Edwards in a 25.6 box for half the steps, at rest in 12.8."""
+    from vrheo.reproduce.fig12 import _point
+
+    def cell(n, m):
+        c = _point(n, m, False)
+        return c["geometry"]["l"], c["run"]["steps"]
+
+    assert cell(8, "bc") == (8.0, 48000) and cell(8, "le") == (6.4, 48000)
+    assert cell(16, "bc") == (16.0, 96000) and cell(16, "rest") == (12.8, 96000)
+    assert cell(32, "le") == (25.6, 120000) and cell(32, "rest") == (12.8, 240000)
+    assert cell(32, "le")[0] != _point(32, "le", True)["geometry"]["l"]
