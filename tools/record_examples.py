@@ -23,16 +23,10 @@ import tomllib
 from datetime import date
 from pathlib import Path
 
+from vrheo.io.outputs import git_hash
+
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = ROOT / "docs" / "records" / "examples"
-
-
-def _commit() -> str:
-    out = subprocess.run(
-        ["git", "describe", "--always", "--dirty", "--abbrev=7"],
-        cwd=ROOT, capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    return out.stdout.strip() or "unknown"
 
 
 def _quantities(results: dict) -> dict[str, list[float | None]]:
@@ -58,7 +52,8 @@ def record(name: str, workers: int) -> Path:
     path = ROOT / "examples" / f"{name}.toml"
     is_sweep = "sweep" in tomllib.loads(path.read_text())
     threads = os.environ.get("NUMBA_NUM_THREADS", str(os.cpu_count()))
-    commit = _commit()  # the code that runs, before anything can change
+    # the code that runs, before anything can change
+    commit = git_hash(ROOT) or "unknown"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / name
         cmd = ["vrheo", "sweep" if is_sweep else "run", f"examples/{name}.toml"]
