@@ -254,18 +254,19 @@ def green_kubo(dt: float, steps: int, seed: int, blocks: int = 8) -> dict:
 
 @pytest.mark.validation
 def test_green_kubo_viscosity_ci():
-    """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 160 000 steps in
-    32 blocks, integral to t = 0.05 (where it has reached its plateau):
-    eta_0 = the fluid's eta; CI precision 20 %, as the slow test (target
-    5 %: not resolved). The error of a Green-Kubo integral is set by the run
-    length: 80 000 steps gave 4.4-6.1 % on different trajectories, whose 3
-    Student-t errors (0.146-0.201) reached the bound; twice the run gives
-    about 0.7 of that."""
-    res = green_kubo(5e-4, 161000, run_seed(500), blocks=32)
+    """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 80 000 steps in
+    32 blocks, integral to t = 0.05 (where it has reached its plateau), by
+    the causal estimator (docs/theory.md section 12): eta_0 = the fluid's
+    eta; CI precision 10 % (the slow test checks the 5 %). The part the
+    estimator leaves out, <R(t) P(0)> integrated over the same lags, is
+    zero within 3 Student-t errors."""
+    res = green_kubo(5e-4, 81000, run_seed(500), blocks=32)
     r = mwe(res["eta_0_green_kubo_over_eta"])
-    print(f"\nGreen-Kubo eta_0/eta_in = {r}")
-    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.20,
+    drop = mwe(res["green_kubo_dropped_over_eta"])
+    print(f"\nGreen-Kubo eta_0/eta_in = {r}; the part left out {drop}")
+    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.10,
                 n_sigma=t_sigma(31))  # fmt: skip
+    check_close("GK part left out", drop, 0.0, max_tol=0.10, n_sigma=t_sigma(31))
 
 
 def running_integral_at(res: dict, t: float) -> MeanWithError:
@@ -273,29 +274,34 @@ def running_integral_at(res: dict, t: float) -> MeanWithError:
     c = res["protocol"]["curves"]["green_kubo_G"]
     k = int(np.searchsorted(np.asarray(c["time"]), t))
     return MeanWithError(c["eta_running"][k] / ETA, c["eta_running_error"][k] / ETA,
-                         n=32, n_eff=32.0)  # fmt: skip
+                         n=64, n_eff=64.0)  # fmt: skip
 
 
 @pytest.mark.validation
 @pytest.mark.slow
 def test_green_kubo_viscosity_independent_of_dt():
-    """dt = 5e-4 and 2.5e-4, 60 time units each, 32 blocks: the instantaneous
-    part (the running integral at t = 0.001, 2 and 4 steps: the one-step
-    spike of the dissipative and random stresses) agrees between the two
-    time steps within 3 %; eta_0 (integral to 0.05) is the fluid's eta at
-    both, checked at the 20 % these runs resolve at 3 sigma (5 % needs ~10x
-    longer runs)."""
+    """dt = 5e-4 and 2.5e-4, 120 time units each, 64 blocks, the causal
+    estimator: the instantaneous part (the running integral at t = 0.001,
+    2 and 4 steps: the one-step spike of the dissipative and random
+    stresses) agrees between the two time steps within 3 %; eta_0 (integral
+    to 0.05) is the fluid's eta within 5 % at both; the part the estimator
+    leaves out is zero within 3 Student-t errors at both."""
     key = "eta_0_green_kubo_over_eta"
-    ra = green_kubo(5e-4, 121000, run_seed(510), blocks=32)
-    rb = green_kubo(2.5e-4, 241000, run_seed(520), blocks=32)
+    ra = green_kubo(5e-4, 241000, run_seed(510), blocks=64)
+    rb = green_kubo(2.5e-4, 481000, run_seed(520), blocks=64)
     a, b = mwe(ra[key]), mwe(rb[key])
     ia, ib = running_integral_at(ra, 0.001), running_integral_at(rb, 0.001)
+    da = mwe(ra["green_kubo_dropped_over_eta"])
+    db = mwe(rb["green_kubo_dropped_over_eta"])
     print(f"\nGK eta_0/eta_in: dt 5e-4 {a}; dt 2.5e-4 {b}")
     print(f"instantaneous part (t = 0.001): dt 5e-4 {ia}; dt 2.5e-4 {ib}")
-    k = t_sigma(31)
+    print(f"part left out: dt 5e-4 {da}; dt 2.5e-4 {db}")
+    k = t_sigma(63)
     check_close("GK instantaneous part, dt 5e-4 - 2.5e-4", ia, ib, 0.03, k)
-    check_close("GK eta_0/eta_in dt=5e-4", a, FLUID_ETA_OVER_INPUT, 0.20, k)
-    check_close("GK eta_0/eta_in dt=2.5e-4", b, FLUID_ETA_OVER_INPUT, 0.20, k)
+    check_close("GK eta_0/eta_in dt=5e-4", a, FLUID_ETA_OVER_INPUT, 0.05, k)
+    check_close("GK eta_0/eta_in dt=2.5e-4", b, FLUID_ETA_OVER_INPUT, 0.05, k)
+    check_close("GK part left out, dt=5e-4", da, 0.0, 0.05, k)
+    check_close("GK part left out, dt=2.5e-4", db, 0.0, 0.05, k)
 
 
 # -- creep ----------------------------------------------------------------------

@@ -12,6 +12,7 @@ from vrheo.measure.stress import (
     N_PARTS,
     PART_BONDED,
     PART_KINETIC,
+    PART_RANDOM,
     BinGrid,
     StressSampler,
     bin_extra_pair_virial,
@@ -413,8 +414,6 @@ def test_without_random_virial_other_parts_are_bitwise_unchanged(
     grid = BinGrid(sim.L, sim.state.dim, (lo, hi), bins)
     full = ik_stress_sums(sim, grid, stream)
     fast = ik_stress_sums(sim, grid, stream, random=False)
-    from vrheo.measure.stress import PART_RANDOM
-
     assert np.abs(full[:, PART_RANDOM]).max() > 0.0
     assert np.all(fast[:, PART_RANDOM] == 0.0)
     keep = [p for p in range(N_PARTS) if p != PART_RANDOM]
@@ -449,9 +448,10 @@ def test_fused_whole_box_virial_equals_separate_pass(case):
 
 @pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
 def test_total_only_fused_virial_equals_separate_pass(case):
-    """Green-Kubo alone asks for the total virial only ((n_blocks, 9), from
-    the pair force in registers): its whole-box stress equals the stress
-    module's own pass, and a sampler that needs the parts still gets them."""
+    """Green-Kubo alone asks for the total virial and its random part only
+    ((n_blocks, 18), from the pair force in registers): its whole-box stress
+    and random stress equal the stress module's own pass, and a sampler that
+    needs the parts still gets them."""
     from vrheo.measure.green_kubo import GreenKuboSampler
 
     sim = _case_sim(case)
@@ -460,19 +460,25 @@ def test_total_only_fused_virial_equals_separate_pass(case):
     sim.add(gk)
     sim.run(5)
     n_blocks = sim.nlist.block_arrays[2].shape[0] - 1
-    assert sim.pair_virial_step == 5 and sim.pair_virial.shape == (n_blocks, 9)
+    assert sim.pair_virial_step == 5 and sim.pair_virial.shape == (n_blocks, 18)
     grid = BinGrid(sim.L, sim.state.dim, None, 1)
-    ref = ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0)
-    ref = -ref / grid.volume
+
+    def reference():
+        sums = ik_stress_sums(sim, grid, None, fused=False)[0]
+        return -sums.sum(axis=0) / grid.volume, -sums[PART_RANDOM] / grid.volume
+
+    ref, ref_random = reference()
     scale = np.abs(ref).max()
-    assert scale > 1.0
+    assert scale > 1.0 and np.abs(ref_random).max() > 1e-3 * scale
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(gk._random, ref_random, rtol=0, atol=1e-12 * scale)
     # a whole-box stress sampler on the same step makes the pass sum by part
     sim.add(StressSampler(None, period=6, streaming=stream, start=6))
     sim.run(1)
     assert sim.pair_virial.shape == (n_blocks, 27)
-    ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
+    ref, ref_random = reference()
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(gk._random, ref_random, rtol=0, atol=1e-12 * scale)
 
 
 @pytest.mark.parametrize(
@@ -540,9 +546,9 @@ def test_fused_bins_equal_separate_pass(case, where):
 @pytest.mark.parametrize("case", ["periodic", "lees_edwards", "a_term", "frozen"])
 def test_green_kubo_shares_a_slab_step_of_the_force_pass(case):
     """Green-Kubo (the whole box's total every step) and a slab sampler on
-    the same step: one force pass sums the slabs and the total, each equal
-    to its own separate pass, and the total bitwise equal to the total-only
-    pass's (same rows, same order)."""
+    the same step: one force pass sums the slabs and the total with its
+    random part, each equal to its own separate pass, and the total bitwise
+    equal to the total-only pass's (same rows, same order)."""
     from vrheo.measure.green_kubo import GreenKuboSampler
 
     sim = _case_sim(case)
@@ -560,9 +566,12 @@ def test_green_kubo_shares_a_slab_step_of_the_force_pass(case):
     sim.run(1)  # step 6: the slab step
     assert sim.pair_virial_mode == 4 and sim.pair_virial_whole_box
     grid = BinGrid(sim.L, dim, None, 1)
-    ref = -ik_stress_sums(sim, grid, None, fused=False)[0].sum(axis=0) / grid.volume
+    sums = ik_stress_sums(sim, grid, None, fused=False)[0]
+    ref = -sums.sum(axis=0) / grid.volume
     scale = np.abs(ref).max()
     np.testing.assert_allclose(gk._sigma, ref, rtol=0, atol=1e-12 * scale)
+    ref_random = -sums[PART_RANDOM] / grid.volume
+    np.testing.assert_allclose(gk._random, ref_random, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(slabs.mean, apart.mean, rtol=0, atol=1e-12 * scale)
     # the same system with Green-Kubo alone: the total of step 6 is bitwise
     # the grid pass's (same rows, same order)
@@ -573,3 +582,4 @@ def test_green_kubo_shares_a_slab_step_of_the_force_pass(case):
     assert alone.pair_virial_mode == 2
     assert np.array_equal(alone.pair_virial, sim.pair_virial)
     assert np.array_equal(gk_alone._sigma, gk._sigma)
+    assert np.array_equal(gk_alone._random, gk._random)

@@ -266,6 +266,75 @@ def test_correlator_level_zero_equals_the_direct_autocorrelation():
     assert lags[-1] >= 300 and np.all(np.diff(lags) > 0)
 
 
+def test_two_series_correlator_keeps_every_later_earlier_product():
+    """With two series the correlator keeps ``w_u(t + lag) w_v(t)`` for every
+    pair (u later, v earlier): level 0 equals the direct products, and the
+    auto-correlation of series 0 is bitwise that of a one-series
+    correlator fed series 0 alone (the same sums in the same order)."""
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(3000, 2, 3))
+    c2 = MultipleTauCorrelator(3, levels_for(200), series=2)
+    c1 = MultipleTauCorrelator(3, levels_for(200))
+    for row in x:
+        c2.add(row)
+        c1.add(row[0])
+    lags, C = c2.result()
+    lags1, C1 = c1.result()
+    assert C.shape == (lags.size, 2, 2, 3) and C1.shape == (lags.size, 3)
+    np.testing.assert_array_equal(lags, lags1)
+    assert np.array_equal(C[:, 0, 0], C1)
+    n = x.shape[0]
+    for j in range(16):
+        for u in range(2):
+            for v in range(2):
+                direct = np.mean(x[j:, u] * x[: n - j, v], axis=0)
+                np.testing.assert_allclose(C[j, u, v], direct, rtol=1e-12)
+    assert not np.allclose(C[3, 0, 1], C[3, 1, 0])  # later/earlier kept apart
+
+
+def test_correlator_refuses_a_checkpoint_of_another_shape():
+    c = MultipleTauCorrelator(3, 4, series=2)
+    old = MultipleTauCorrelator(3, 4).state_dict("gk/0")
+    with pytest.raises(ValueError, match="gk/0/shift has shape"):
+        c.load_state_dict(old, "gk/0")
+    c.load_state_dict(c.state_dict("gk/0"), "gk/0")
+
+
+def test_green_kubo_estimators_split_the_plain_autocorrelation():
+    """``plain`` = ``causal`` + ``dropped`` at every lag (the causal estimate
+    leaves out ``<R(t) P(0)>`` at t > 0 only), all three share G(0) but
+    ``dropped``, which is zero there; an unknown estimator is refused."""
+    from vrheo.measure.green_kubo import GreenKuboSampler
+
+    d = {
+        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
+        "fluid": FLUID,
+        "run": {"steps": 70, "dt": 5e-4},
+        "measurement": {
+            "equilibration": 10,
+            "sample_every": 5,
+            "green_kubo": True,
+            "green_kubo_blocks": 2,
+            "green_kubo_max_lag": 0.005,
+        },
+    }
+    exp = Experiment(validate_experiment(d))
+    exp.run_to()
+    gk = exp.green_kubo
+    assert isinstance(gk, GreenKuboSampler)
+    t, causal = gk.modulus_blocks(1.0, 5e-4)
+    _, plain = gk.modulus_blocks(1.0, 5e-4, estimator="plain")
+    _, dropped = gk.modulus_blocks(1.0, 5e-4, estimator="dropped")
+    assert causal.shape == plain.shape == dropped.shape == (2, t.size)
+    scale = np.abs(plain).max()
+    np.testing.assert_allclose(causal + dropped, plain, rtol=0, atol=1e-12 * scale)
+    assert t[0] == 0.0 and np.all(dropped[:, 0] == 0.0)
+    assert np.array_equal(causal[:, 0], plain[:, 0])
+    assert np.abs(dropped[:, 1:]).max() > 1e-6 * scale  # not trivially zero
+    with pytest.raises(ValueError, match="estimator = 'fast'"):
+        gk.modulus_blocks(1.0, 5e-4, estimator="fast")
+
+
 def test_shear_channels_sum_of_squares_and_trapezoid_weight():
     s = np.array([[1.0, 0.3, 0.2], [0.5, -2.0, 0.1], [0.2, 0.1, 4.0]])
     P = 0.5 * (s + s.T) - np.trace(s) / 3 * np.eye(3)

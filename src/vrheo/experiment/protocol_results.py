@@ -182,18 +182,30 @@ def green_kubo_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Cu
     from ..measure.green_kubo import complex_modulus, viscosity_integral
 
     gk = exp.green_kubo
-    tl, Gb = gk.modulus_blocks(exp.fluid.kT, exp.sim.dt)
+    kT, dt, eta_in = exp.fluid.kT, exp.sim.dt, exp.cfg.fluid.eta
+    tl, Gb = gk.modulus_blocks(kT, dt)
     nb = Gb.shape[0]
     if nb < 2:
         return {}
     eta_run = viscosity_integral(tl, Gb)  # (B, K)
-    e = eta_run[:, -1]
-    m = MeanWithError(float(e.mean()), float(e.std(ddof=1) / math.sqrt(nb)),
-                      n=nb, n_eff=float(nb))  # fmt: skip
+
+    def over_blocks(e: np.ndarray) -> MeanWithError:
+        return MeanWithError(float(e.mean()), float(e.std(ddof=1) / math.sqrt(nb)),
+                             n=nb, n_eff=float(nb))  # fmt: skip
+
+    m = over_blocks(eta_run[:, -1])
     t.put("eta_0_green_kubo", m, u["viscosity"], "int_0^t_max G(t) dt over "
-         f"{nb} blocks (lag-0 spike: the dissipative/random part)")  # fmt: skip
-    t.put("eta_0_green_kubo_over_eta", m.scaled(1.0 / exp.cfg.fluid.eta), "1",
+         f"{nb} blocks, the causal estimator (lag-0 spike: the dissipative/random "
+         "part)")  # fmt: skip
+    t.put("eta_0_green_kubo_over_eta", m.scaled(1.0 / eta_in), "1",
          "Green-Kubo eta_0 / input eta")  # fmt: skip
+    for name, what in (("plain", "the plain autocorrelation <P(t) P(0)>"),
+                       ("dropped", "<R(t) P(0)> at t > 0, the part the causal "
+                        "estimator leaves out (zero in expectation)")):  # fmt: skip
+        e = viscosity_integral(*gk.modulus_blocks(kT, dt, estimator=name))[:, -1]
+        key = "eta_0_green_kubo_plain" if name == "plain" else "green_kubo_dropped"
+        t.put(key, over_blocks(e), u["viscosity"], f"int_0^t_max of {what}")
+        t.put(f"{key}_over_eta", over_blocks(e / eta_in), "1", f"{key} / input eta")
     t_max = float(tl[-1])
     omega = np.geomspace(2 * math.pi / t_max, 0.2 / exp.sim.dt, 24)
     Gp, Gpp = complex_modulus(tl, Gb, omega, t_max)

@@ -20,6 +20,14 @@ step and integrated by the trapezoidal rule, the sum
 ``dt``: the spike is counted exactly once. Sampling every ``m > 1`` steps
 would weight it ``m`` times, so the correlator is fed every step.
 
+The causal estimator. The random stress ``R`` of a step is linear in random
+numbers drawn for that step alone, after every earlier sample, so
+``<R(t) X(0)> = 0`` exactly for ``t > 0``. The sampler correlates ``P`` and
+``R`` together, and the modulus at lags of one step or more is
+``<(P - R)(t) P(0)>``: the same expectation as the plain autocorrelation,
+without the products of the later random stress with the past, which are
+most of the plain estimate's noise.
+
 The multiple-tau correlator (Ramirez, Sukumaran, Vorselaars and Likhtman,
 J. Chem. Phys. 133, 154103 (2010)): level 0 holds the last ``p`` samples and
 correlates lags ``0 .. p-1``; every ``m`` samples of level ``k`` are averaged
@@ -38,7 +46,7 @@ import numpy as np
 from numba import njit
 
 from ..neighbors.verlet import minimum_image
-from .ik_kernels import N_PARTS
+from .ik_kernels import N_PARTS, PART_RANDOM
 from .stress import BinGrid, ik_stress_sums
 
 #: correlator shape: p entries per level, averaging factor m
@@ -48,38 +56,64 @@ M_AVERAGE = 2
 
 @njit(cache=True)
 def correlator_add(w, shift, head, count, corr, ncorr, acc, nacc, p, m):
-    """Feed one sample ``w`` (channels,) to a multiple-tau correlator.
+    """Feed one sample ``w`` (series, channels) to a multiple-tau correlator.
 
-    Arrays (levels first): ``shift`` (L, p, c) circular registers, ``head``
+    Arrays (levels first): ``shift`` (L, p, q, c) circular registers, ``head``
     (L,) index of the newest entry, ``count`` (L,) entries held, ``corr``
-    (L, p, c) sums of products, ``ncorr`` (L, p) their counts, ``acc`` (L, c)
-    and ``nacc`` (L,) the running block sums feeding the next level.
+    (L, p, q, q, c) sums of products ``w_u(now) w_v(now - lag)`` (``u`` the
+    later sample's series, ``v`` the earlier one's, channel by channel),
+    ``ncorr`` (L, p) their counts, ``acc`` (L, q, c) and ``nacc`` (L,) the
+    running block sums feeding the next level.
     """
     n_levels = shift.shape[0]
-    c = w.shape[0]
+    q = w.shape[0]
+    c = w.shape[1]
     x = w.copy()
     for k in range(n_levels):
         h = (head[k] + 1) % p
         head[k] = h
-        for a in range(c):
-            shift[k, h, a] = x[a]
+        for u in range(q):
+            for a in range(c):
+                shift[k, h, u, a] = x[u, a]
         if count[k] < p:
             count[k] += 1
         j0 = 0 if k == 0 else p // m
         for j in range(j0, count[k]):
             s = (h - j) % p
-            for a in range(c):
-                corr[k, j, a] += x[a] * shift[k, s, a]
+            for u in range(q):
+                for v in range(q):
+                    for a in range(c):
+                        corr[k, j, u, v, a] += x[u, a] * shift[k, s, v, a]
             ncorr[k, j] += 1
-        for a in range(c):
-            acc[k, a] += x[a]
+        for u in range(q):
+            for a in range(c):
+                acc[k, u, a] += x[u, a]
         nacc[k] += 1
         if nacc[k] < m:
             return
-        for a in range(c):
-            x[a] = acc[k, a] / m
-            acc[k, a] = 0.0
+        for u in range(q):
+            for a in range(c):
+                x[u, a] = acc[k, u, a] / m
+                acc[k, u, a] = 0.0
         nacc[k] = 0
+
+
+@njit(cache=True)
+def random_stress_from_virial(pair_virial, volume, out):
+    """The random part ``-(sum_pairs f^R (x) r)/V`` (3, 3) of the whole-box
+    stress from the engine's fused virial of this step: by part (n_blocks,
+    27; the random block is the third of nine) or the total and its random
+    part (n_blocks, 18; the second)."""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = 0.0
+    o = 18 if pair_virial.shape[1] == 27 else 9
+    for r in range(pair_virial.shape[0]):
+        for k in range(9):
+            out[k // 3, k % 3] += pair_virial[r, o + k]
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = -out[a, b] / volume
 
 
 @njit(cache=True)
@@ -87,13 +121,13 @@ def box_stress_from_virial(pair_virial, vel, mass, frozen, dim, volume, out):
     """Whole-box total stress ``-(sum_i m v v + sum_pairs f (x) r)/V`` (3, 3)
     from the engine's fused virial of this step, one row per block of the
     neighbour list, (n_blocks, 27) by part (conservative, dissipative,
-    random) or (n_blocks, 9) the total; the same numbers as
-    ``ik_stress_sums`` over the box as one bin, summed in one pass without
-    Python overhead."""
+    random) or (n_blocks, 18) the total (its first nine columns; its random
+    part follows); the same numbers as ``ik_stress_sums`` over the box as
+    one bin, summed in one pass without Python overhead."""
     for a in range(3):
         for b in range(3):
             out[a, b] = 0.0
-    parts = pair_virial.shape[1] // 9
+    parts = 3 if pair_virial.shape[1] == 27 else 1
     for r in range(pair_virial.shape[0]):
         for k in range(9):
             for p in range(parts):
@@ -141,39 +175,57 @@ def add_bond_virial(pos, i_rows, j_rows, f_ij, L, dim, le_offset, volume, out):
 
 
 class MultipleTauCorrelator:
-    """Online autocorrelation of ``channels`` series at log-spaced lags.
+    """Online auto- and cross-correlation of ``series`` series of ``channels``
+    channels each at log-spaced lags.
+
+    Every product ``w_u(t + lag) w_v(t)`` of series ``u`` (the later sample)
+    and ``v`` (the earlier one) is kept, channel by channel; with one series
+    (the default) that is the autocorrelation of each channel.
 
     Args:
-        channels: number of series (each correlated with itself).
+        channels: channels per series.
         levels: number of levels; the longest lag is ``(p-1) m^(levels-1)``
             samples.
         p, m: entries per level and averaging factor (defaults 16, 2).
+        series: number of series fed together (each sample is (series,
+            channels)).
     """
 
     def __init__(
-        self, channels: int, levels: int, p: int = P_ENTRIES, m: int = M_AVERAGE
+        self,
+        channels: int,
+        levels: int,
+        p: int = P_ENTRIES,
+        m: int = M_AVERAGE,
+        series: int = 1,
     ) -> None:
         if p % m:
             raise ValueError("p must be a multiple of m")
         self.channels, self.levels, self.p, self.m = channels, levels, p, m
-        self.shift = np.zeros((levels, p, channels))
+        self.series = q = int(series)
+        self.shift = np.zeros((levels, p, q, channels))
         self.head = np.full(levels, -1, dtype=np.int64)
         self.count = np.zeros(levels, dtype=np.int64)
-        self.corr = np.zeros((levels, p, channels))
+        self.corr = np.zeros((levels, p, q, q, channels))
         self.ncorr = np.zeros((levels, p), dtype=np.int64)
-        self.acc = np.zeros((levels, channels))
+        self.acc = np.zeros((levels, q, channels))
         self.nacc = np.zeros(levels, dtype=np.int64)
 
     def add(self, w: np.ndarray) -> None:
-        """Feed one sample (channels,)."""
+        """Feed one sample: (channels,) with one series, else (series, channels)."""
+        x = np.ascontiguousarray(w, dtype=np.float64).reshape(
+            self.series, self.channels
+        )
         correlator_add(
-            np.ascontiguousarray(w, dtype=np.float64), self.shift, self.head,
-            self.count, self.corr, self.ncorr, self.acc, self.nacc, self.p, self.m,
+            x, self.shift, self.head, self.count, self.corr, self.ncorr, self.acc,
+            self.nacc, self.p, self.m,
         )  # fmt: skip
 
     def result(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(lags, C)``: lags in samples (K,), and the mean products (K, c)
-        at each lag with at least one pair."""
+        """``(lags, C)``: lags in samples (K,), and the mean products at each
+        lag with at least one pair: (K, channels) with one series, else
+        (K, series, series, channels), ``C[k, u, v]`` the mean of ``w_u(t +
+        lag_k) w_v(t)``."""
         lags, vals = [], []
         for k in range(self.levels):
             j0 = 0 if k == 0 else self.p // self.m
@@ -181,9 +233,11 @@ class MultipleTauCorrelator:
                 if self.ncorr[k, j] > 0:
                     lags.append(j * self.m**k)
                     vals.append(self.corr[k, j] / self.ncorr[k, j])
+        q, c = self.series, self.channels
+        shape = (c,) if q == 1 else (q, q, c)
         if not lags:
-            return np.zeros(0), np.zeros((0, self.channels))
-        return np.array(lags, dtype=np.float64), np.array(vals)
+            return np.zeros(0), np.zeros((0, *shape))
+        return np.array(lags, dtype=np.float64), np.array(vals).reshape(-1, *shape)
 
     _ARRAYS = ("shift", "head", "count", "corr", "ncorr", "acc", "nacc")
 
@@ -192,10 +246,19 @@ class MultipleTauCorrelator:
         return {f"{prefix}/{a}": getattr(self, a).copy() for a in self._ARRAYS}
 
     def load_state_dict(self, d: dict[str, np.ndarray], prefix: str) -> None:
-        """Restore :meth:`state_dict`."""
+        """Restore :meth:`state_dict`; a checkpoint whose correlator has
+        another shape (another version's layout, or another configuration)
+        is refused with a ``ValueError`` that names the array."""
         for a in self._ARRAYS:
             ref = getattr(self, a)
-            setattr(self, a, np.asarray(d[f"{prefix}/{a}"], dtype=ref.dtype).copy())
+            arr = np.asarray(d[f"{prefix}/{a}"], dtype=ref.dtype)
+            if arr.shape != ref.shape:
+                raise ValueError(
+                    f"checkpoint array {prefix}/{a} has shape {arr.shape}, this "
+                    f"correlator needs {ref.shape} (a checkpoint of another "
+                    "vrheo version or configuration: restart the run)"
+                )
+            setattr(self, a, arr.copy())
 
 
 def levels_for(max_lag_steps: float, p: int = P_ENTRIES, m: int = M_AVERAGE) -> int:
@@ -237,8 +300,17 @@ def shear_channels_into(sigma, dim, out):
 SHEAR_NORMALISATION = {2: 4.0, 3: 10.0}
 
 
+#: the Green-Kubo estimators of :meth:`GreenKuboSampler.modulus_blocks`
+ESTIMATORS = ("causal", "plain")
+
+
 class GreenKuboSampler:
     """Post-step sampler: the whole-box stress every step into correlators.
+
+    Two series are correlated: the total traceless stress ``P`` and its
+    random part ``R`` (docs/theory.md section 12), so that the modulus can
+    leave out the later sample's random stress (the ``causal`` estimator of
+    :meth:`modulus_blocks`), and the part left out can be checked to vanish.
 
     Args:
         n_steps: steps of the production run (after ``start``), split into
@@ -268,7 +340,8 @@ class GreenKuboSampler:
         self.dim = 0
         self.volume = 0.0
         self._sigma = np.zeros((3, 3))
-        self._channels = np.zeros(0)
+        self._random = np.zeros((3, 3))
+        self._channels = np.zeros((2, 0))
 
     def attach(self, sim) -> None:
         """The whole box as one bin; one correlator per block."""
@@ -277,12 +350,14 @@ class GreenKuboSampler:
         self.grid = BinGrid(sim.L, st.dim, None, 1)
         self.volume = float(self.grid.volume)
         nch = st.dim * (st.dim + 1) // 2
-        self._channels = np.zeros(nch)
+        self._channels = np.zeros((2, nch))
         self.correlators = [
-            MultipleTauCorrelator(nch, self.levels) for _ in range(self.blocks)
+            MultipleTauCorrelator(nch, self.levels, series=2)
+            for _ in range(self.blocks)
         ]
 
-    #: the total virial is enough (the engine's cheaper fused sum)
+    #: the total and its random part are enough (the engine's mode 2, cheaper
+    #: than the three parts)
     pair_virial_parts = False
 
     def wants_pair_virial(self, step: int) -> bool:
@@ -299,13 +374,14 @@ class GreenKuboSampler:
         if self.grid is None:
             self.attach(sim)
         assert self.grid is not None
+        sigma, rnd = self._sigma, self._random
         if sim.pair_virial_step == st.step and sim.pair_virial_whole_box:
             # the engine summed this step's virial in its force pass
-            sigma = self._sigma
             box_stress_from_virial(
                 sim.pair_virial, st.vel, st.mass, st.frozen, st.dim, self.volume,
                 sigma,
             )  # fmt: skip
+            random_stress_from_virial(sim.pair_virial, self.volume, rnd)
             if self.bonded is not None:
                 bi, bj, bf = self.bonded(sim)
                 add_bond_virial(
@@ -313,9 +389,11 @@ class GreenKuboSampler:
                     sigma,
                 )  # fmt: skip
         else:
-            sums = ik_stress_sums(sim, self.grid, None, self.bonded)
-            sigma = -sums[0].sum(axis=0) / self.volume  # all parts, random too
-        shear_channels_into(sigma, self.dim, self._channels)
+            sums = ik_stress_sums(sim, self.grid, None, self.bonded)[0]
+            sigma[...] = -sums.sum(axis=0) / self.volume  # all parts, random too
+            rnd[...] = -sums[PART_RANDOM] / self.volume
+        shear_channels_into(sigma, self.dim, self._channels[0])
+        shear_channels_into(rnd, self.dim, self._channels[1])
         self.correlators[b].add(self._channels)
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -331,23 +409,54 @@ class GreenKuboSampler:
             c.load_state_dict(d, f"green_kubo/{k}")
 
     def modulus_blocks(
-        self, kT: float, dt: float, by_channel: bool = False
+        self,
+        kT: float,
+        dt: float,
+        by_channel: bool = False,
+        estimator: str = "causal",
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(t, G)``: lag times up to ``max_lag`` [time] (K,) and ``G(t)`` per
         complete block (B, K); with ``by_channel`` each channel's share of it
         (B, K, channels), in the order of :func:`shear_channels` (their sum
-        over the last axis is ``G``)."""
+        over the last axis is ``G``).
+
+        ``estimator`` (docs/theory.md section 12):
+
+        - ``"causal"`` (default): ``G(0) = V/(C_D kT) <P P>`` and, at lags of
+          one step or more, ``G(t) = V/(C_D kT) <(P - R)(t) P(0)>``. The
+          random stress ``R`` of a step is drawn after every earlier sample
+          and has zero mean given them, so ``<R(t) P(0)> = 0`` exactly for
+          ``t > 0``: leaving it out changes no expectation and removes its
+          products with the past, which are most of the noise of the plain
+          estimate (about 3x smaller errors for the paper fluid).
+        - ``"plain"``: ``V/(C_D kT) <P(t) P(0)>`` at every lag, the usual
+          autocorrelation of the total stress.
+        - ``"dropped"``: ``V/(C_D kT) <R(t) P(0)>`` at lags ``t > 0`` (zero at
+          ``t = 0``), the part the causal estimator leaves out: zero within
+          its error, a check of the premise.
+        """
+        if estimator not in (*ESTIMATORS, "dropped"):
+            raise ValueError(
+                f"estimator = {estimator!r}: allowed 'causal', 'plain', 'dropped'"
+            )
         norm = self.volume / (SHEAR_NORMALISATION[self.dim] * kT)
         rows, t = [], np.zeros(0)
         for c in self.correlators:
-            lags, C = c.result()
+            lags, C = c.result()  # (K, 2, 2, channels): later, earlier
             if c.ncorr[0, 0] < self.block_steps:  # a block not (yet) complete
                 continue
             keep = lags <= self.max_lag
             lags, C = lags[keep], C[keep]
             t = lags * dt
-            rows.append(norm * (C if by_channel else C.sum(axis=1)))
-        shape = (len(rows), t.size) + ((self._channels.size,) if by_channel else ())
+            g = C[:, 0, 0].copy()  # <P(t) P(0)>
+            dropped = C[:, 1, 0].copy()  # <R(t) P(0)>
+            dropped[lags == 0] = 0.0
+            if estimator == "causal":
+                g -= dropped
+            elif estimator == "dropped":
+                g = dropped
+            rows.append(norm * (g if by_channel else g.sum(axis=1)))
+        shape = (len(rows), t.size) + ((self._channels.shape[1],) if by_channel else ())
         return t, np.array(rows).reshape(shape)
 
 
@@ -396,11 +505,13 @@ def complex_modulus(
 
 
 __all__ = [
+    "ESTIMATORS",
     "N_PARTS",
     "GreenKuboSampler",
     "MultipleTauCorrelator",
     "complex_modulus",
     "levels_for",
+    "random_stress_from_virial",
     "shear_channels",
     "shear_channels_into",
     "viscosity_integral",

@@ -223,12 +223,12 @@ def compute_sdpd_forces(
         want_virial, virial, lo, hi, width, nb, bin_buf: the pair virial
             (docs/theory.md section 7; zeroed by the caller), each pair once in
             the virial row of its block, wall-wall pairs left out: 0 none; 1
-            by part, ``virial`` (n_blocks, 27); 2 the total only, (n_blocks,
-            9); 3 by part for the region ``[lo, hi)``, each pair weighted by
+            by part, ``virial`` (n_blocks, 27); 2 the total and its random
+            part, (n_blocks, 18); 3 by part for the region ``[lo, hi)``, each pair weighted by
             its segment fraction, (n_blocks, 27); 4 by part and bin of the grid
             of ``nb`` bins of edges ``width`` from ``lo`` into ``bin_buf``
             (n_blocks, n_bins, 3, 3, 3); 5 as 4 and the whole box's total
-            into ``virial`` (n_blocks, 9); the caller sums the blocks in
+            and random part into ``virial`` (n_blocks, 18); the caller sums the blocks in
             order (layouts:
             ``physics.sdpd_virial``) [force length].
     """

@@ -16,8 +16,9 @@ particle; wall-wall pairs left out):
 
 - 1, whole box, by part: ``virial[b, 9 p + 3 al + be] += f^p_ij[al] r_ij[be]``,
   p = 0, 1, 2 the conservative, dissipative and random parts, (n_blocks, 27);
-- 2, whole box, the total only (Green-Kubo):
-  ``virial[b, 3 al + be] += f_ij[al] r_ij[be]``, (n_blocks, 9);
+- 2, whole box, the total and its random part (Green-Kubo):
+  ``virial[b, 3 al + be] += f_ij[al] r_ij[be]`` and ``virial[b, 9 + 3 al +
+  be] += f^R_ij[al] r_ij[be]``, (n_blocks, 18);
 - 3, the region ``[lo, hi)`` by part, each term weighted by the fraction of the
   pair's segment inside it (the numbers of
   ``measure.ik_kernels.one_bin_pair_virial_rows``); rows that cannot reach
@@ -26,8 +27,9 @@ particle; wall-wall pairs left out):
   ``bins[bin, p, al, be]`` of the row's block (``bin_buf`` (n_blocks,
   n_bins, 3, 3, 3), summed by the caller in block order; the numbers of
   ``measure.ik_kernels.bin_ik_stress``);
-- 5, mode 4 and the whole box's total as mode 2 into ``virial`` (n_blocks,
-  9) (a Green-Kubo step that is also a slab step of the stress recorder).
+- 5, mode 4 and the whole box's total and random part as mode 2 into
+  ``virial`` (n_blocks, 18) (a Green-Kubo step that is also a slab step of
+  the stress recorder).
 """
 
 from __future__ import annotations
@@ -55,20 +57,38 @@ from .sdpd_pair import (
 
 
 @njit(inline="always", cache=True)
+def _add_sym(vir, o, w):
+    """``vir[o:o + 9]`` (row-major 3 x 3) += the symmetric sums ``w`` (xx,
+    xy, xz, yy, yz, zz)."""
+    vir[o + 0] += w[0]
+    vir[o + 1] += w[1]
+    vir[o + 2] += w[2]
+    vir[o + 3] += w[1]
+    vir[o + 4] += w[3]
+    vir[o + 5] += w[4]
+    vir[o + 6] += w[2]
+    vir[o + 7] += w[4]
+    vir[o + 8] += w[5]
+
+
+@njit(inline="always", cache=True)
 def _add_sym_parts(vir, c, d, e):
     """A by-part virial row ``vir`` (27,) += the symmetric central parts ``c,
     d, e`` (conservative, dissipative, random), each (xx, xy, xz, yy, yz, zz)."""
-    for p, w in enumerate((c, d, e)):
-        o = 9 * p
-        vir[o + 0] += w[0]
-        vir[o + 1] += w[1]
-        vir[o + 2] += w[2]
-        vir[o + 3] += w[1]
-        vir[o + 4] += w[3]
-        vir[o + 5] += w[4]
-        vir[o + 6] += w[2]
-        vir[o + 7] += w[4]
-        vir[o + 8] += w[5]
+    _add_sym(vir, 0, c)
+    _add_sym(vir, 9, d)
+    _add_sym(vir, 18, e)
+
+
+@njit(inline="always", cache=True)
+def _add_random_perp(vir, f, dx, dy, dz, dim):
+    """``vir[9:18]`` += the random perpendicular part ``n^R_ij (x) r_ij`` of
+    the pair (the terms of ``a > 0``)."""
+    rv = (dx, dy, dz)
+    qR = (f.nRx, f.nRy, f.nRz)
+    for al in range(dim):
+        for be in range(dim):
+            vir[9 + 3 * al + be] += qR[al] * rv[be]
 
 
 @njit(inline="always", cache=True)
@@ -192,13 +212,14 @@ def _row_total(
     i, dim, pos, vel, d, P, inv_d, inv_sqrt_d, tag, frozen, start, nbrs, L,
     le_offset, le_dv, pp, force, vir,
 ):  # fmt: skip
-    """Row ``i`` with the total virial f_ij (x) r_ij added to ``vir`` (9,)
-    (row-major 3 x 3, the pair force already in registers); ``dim`` a literal
-    2 or 3."""
+    """Row ``i`` with the total virial f_ij (x) r_ij added to ``vir[:9]``
+    (row-major 3 x 3, the pair force already in registers) and its random
+    part f^R_ij (x) r_ij to ``vir[9:18]``; ``dim`` a literal 2 or 3."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     fx = fy = fz = 0.0
     t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
+    e0 = e1 = e2 = e3 = e4 = e5 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
     f_far = nbrs[1][i]
@@ -224,16 +245,26 @@ def _row_total(
         t1 += gx * dy
         t3 += gy * dx
         t4 += gy * dy
+        sR = f.s_R
+        e0 += sR * dx * dx
+        e1 += sR * dx * dy
+        e3 += sR * dy * dy
         if dim == 3:
             t2 += gx * dz
             t5 += gy * dz
             t6 += gz * dx
             t7 += gz * dy
             t8 += gz * dz
+            e2 += sR * dx * dz
+            e4 += sR * dy * dz
+            e5 += sR * dz * dz
+        if use_perp:
+            _add_random_perp(vir, f, dx, dy, dz, dim)
     force[i, 0] += fx
     force[i, 1] += fy
     force[i, 2] += fz
     _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
+    _add_sym(vir, 9, (e0, e1, e2, e3, e4, e5))
 
 
 @njit(inline="always", cache=True)
@@ -245,7 +276,8 @@ def _row_grid(
     the grid over ``[lo, hi)`` (segment fractions per bin, periodic and
     Lees-Edwards images: the separate pass's deposition) of this row's
     block's ``bins``; with ``total`` (a literal) also the whole box's total
-    virial into ``vir`` (9,), as ``_row_total``; ``dim`` a literal 2 or 3."""
+    virial and its random part into ``vir`` (18,), as ``_row_total``; ``dim``
+    a literal 2 or 3."""
     use_perp = pp.a > 0.0
     h2 = pp.h2
     near = not row_far_from_region(
@@ -253,6 +285,7 @@ def _row_grid(
     )
     fx = fy = fz = 0.0
     t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = t8 = 0.0
+    e0 = e1 = e2 = e3 = e4 = e5 = 0.0
     i_frozen = frozen[i] != 0
     row = pair_row(i, pos, vel, d, P, inv_d, inv_sqrt_d, tag)
     f_far = nbrs[1][i]
@@ -279,12 +312,21 @@ def _row_grid(
             t1 += gx * dy
             t3 += gy * dx
             t4 += gy * dy
+            sR = f.s_R
+            e0 += sR * dx * dx
+            e1 += sR * dx * dy
+            e3 += sR * dy * dy
             if dim == 3:
                 t2 += gx * dz
                 t5 += gy * dz
                 t6 += gz * dx
                 t7 += gz * dy
                 t8 += gz * dz
+                e2 += sR * dx * dz
+                e4 += sR * dy * dz
+                e5 += sR * dz * dz
+            if use_perp:
+                _add_random_perp(vir, f, dx, dy, dz, dim)
         if near and not segment_misses_region(
             row.x, row.y, row.z, dx, dy, dz, L, dim, lo, hi
         ):
@@ -298,6 +340,7 @@ def _row_grid(
     force[i, 2] += fz
     if total:
         _add_total(vir, t0, t1, t2, t3, t4, t5, t6, t7, t8)
+        _add_sym(vir, 9, (e0, e1, e2, e3, e4, e5))
 
 
 @njit(parallel=True, cache=True)
@@ -338,7 +381,8 @@ def forces_total(
     colour_blocks, block_start, block_particles, scatter_f, L, dim, le_offset,
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
-    """``physics.sdpd.compute_sdpd_forces`` with the total virial only (mode 2)."""
+    """``physics.sdpd.compute_sdpd_forces`` with the total virial and its
+    random part (mode 2)."""
     private = scatter_f.shape[0] > 0
     force[:] = 0.0
     scatter_f[:] = 0.0
@@ -436,7 +480,8 @@ def forces_grid_total(
     le_dv, pp, force, virial, lo, hi, width, nb, bin_buf,
 ):  # fmt: skip
     """``physics.sdpd.compute_sdpd_forces`` with the virial by part in the
-    bins of a grid and the whole box's total in ``virial`` (n_blocks, 9)
+    bins of a grid and the whole box's total and random part in ``virial``
+    (n_blocks, 18)
     (mode 5: a Green-Kubo step that is also a slab step). Its own kernel, so
     that the grid pass of mode 4 carries none of the total's sums."""
     private = scatter_f.shape[0] > 0

@@ -131,10 +131,11 @@ class Simulation:
         # operation asks for it (``wants_pair_virial(step)``), over its
         # ``pair_virial_grid`` (a ``measure.stress.BinGrid``; None or one exact
         # bin: the whole box): one row per block of the list (n_blocks, 27)
-        # by part, or (n_blocks, 9) the total when no asking operation needs
-        # the parts (``pair_virial_parts`` False: Green-Kubo); per bin for a
-        # grid of several bins, with the whole box's total beside it when a
-        # total-only operation asks on the same step. ``pair_virial_mode``,
+        # by part, or (n_blocks, 18) the total and its random part when no
+        # asking operation needs the parts (``pair_virial_parts`` False:
+        # Green-Kubo); per bin for a grid of several bins, with the whole
+        # box's total and random part beside it when a total-only operation
+        # asks on the same step. ``pair_virial_mode``,
         # ``pair_virial_grid`` and ``pair_virial_whole_box`` (the rows are the
         # whole box's) say what the pass of ``pair_virial_step`` summed
         # (``_virial_request``)
@@ -297,7 +298,7 @@ class Simulation:
         lo, hi, width, nb = _grid_arrays(grid)
         virial, bins = self._no_virial, self._no_bins
         if mode in (1, 2, 3) or total:
-            virial = self._virial_rows(27 if mode in (1, 3) else 9)
+            virial = self._virial_rows(27 if mode in (1, 3) else 18)
             self.pair_virial = virial
         if mode == 4 and grid is not None:
             if not total:
@@ -361,8 +362,9 @@ class Simulation:
         predictor pass asks: the forces the stress samples), its grid, and
         whether the whole box's total comes with a grid: 0 none; the whole
         box (grid None) 1 by part (conservative, dissipative, random), 2 the
-        total only; the grid of the first asking operation, 3 one bin (a
-        region) by part, 4 several bins by part. A whole-box request by part
+        total and its random part ("total only": no other part); the grid
+        of the first asking operation, 3 one bin (a region) by part, 4
+        several bins by part. A whole-box request by part
         wins; a total-only one shares the step with a grid of several bins
         (mode 4 and the total); an operation not served makes a pass of its
         own."""
