@@ -252,29 +252,39 @@ def green_kubo(dt: float, steps: int, seed: int, blocks: int = 8) -> dict:
     )
 
 
+def running_integral_at(
+    res: dict, t: float, blocks: int = 64, curve: str = "eta_running"
+) -> MeanWithError:
+    """A Green-Kubo running integral / eta_in at the first lag >= t: the
+    causal estimate, or ``curve`` ``"eta_running_dropped"`` the part it
+    leaves out."""
+    c = res["protocol"]["curves"]["green_kubo_G"]
+    k = int(np.searchsorted(np.asarray(c["time"]), t))
+    return MeanWithError(c[curve][k] / ETA, c[f"{curve}_error"][k] / ETA,
+                         n=blocks, n_eff=float(blocks))  # fmt: skip
+
+
 @pytest.mark.validation
 def test_green_kubo_viscosity_ci():
     """Green-Kubo at equilibrium, 1024 particles, dt = 5e-4, 80 000 steps in
     32 blocks, integral to t = 0.05 (where it has reached its plateau), by
     the causal estimator (docs/theory.md section 12): eta_0 = the fluid's
     eta; CI precision 10 % (the slow test checks the 5 %). The part the
-    estimator leaves out, <R(t) P(0)> integrated over the same lags, is
-    zero within 3 Student-t errors."""
+    estimator leaves out, <R(t) P(0)> integrated to t = 0.001 (lags of 1-2
+    steps, where its error is small: a random stress recorded one step out
+    of place would put the whole spike there) and to 0.05, is zero within
+    3 Student-t errors (precision 3 % and 25 % of eta)."""
     res = green_kubo(5e-4, 81000, run_seed(500), blocks=32)
     r = mwe(res["eta_0_green_kubo_over_eta"])
     drop = mwe(res["green_kubo_dropped_over_eta"])
-    print(f"\nGreen-Kubo eta_0/eta_in = {r}; the part left out {drop}")
-    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.10,
-                n_sigma=t_sigma(31))  # fmt: skip
-    check_close("GK part left out", drop, 0.0, max_tol=0.10, n_sigma=t_sigma(31))
-
-
-def running_integral_at(res: dict, t: float) -> MeanWithError:
-    """The Green-Kubo running integral / eta_in at the first lag >= t."""
-    c = res["protocol"]["curves"]["green_kubo_G"]
-    k = int(np.searchsorted(np.asarray(c["time"]), t))
-    return MeanWithError(c["eta_running"][k] / ETA, c["eta_running_error"][k] / ETA,
-                         n=64, n_eff=64.0)  # fmt: skip
+    short = running_integral_at(res, 0.001, 32, "eta_running_dropped")
+    plain = mwe(res["eta_0_green_kubo_plain_over_eta"])
+    print(f"\nGreen-Kubo eta_0/eta_in = {r}; the part left out {drop} (to t = "
+          f"0.001: {short}); the plain estimate {plain}")  # fmt: skip
+    k = t_sigma(31)
+    check_close("GK eta_0/eta_in", r, FLUID_ETA_OVER_INPUT, max_tol=0.10, n_sigma=k)
+    check_close("GK part left out, to t = 0.001", short, 0.0, 0.03, k)
+    check_close("GK part left out, to t = 0.05", drop, 0.0, 0.25, k)
 
 
 @pytest.mark.validation
@@ -285,7 +295,9 @@ def test_green_kubo_viscosity_independent_of_dt():
     2 and 4 steps: the one-step spike of the dissipative and random
     stresses) agrees between the two time steps within 3 %; eta_0 (integral
     to 0.05) is the fluid's eta within 5 % at both; the part the estimator
-    leaves out is zero within 3 Student-t errors at both."""
+    leaves out is zero within 3 Student-t errors at both, to t = 0.001
+    (precision 2 % of eta) and to 0.05 (12 %: that part carries the plain
+    estimate's noise)."""
     key = "eta_0_green_kubo_over_eta"
     ra = green_kubo(5e-4, 241000, run_seed(510), blocks=64)
     rb = green_kubo(2.5e-4, 481000, run_seed(520), blocks=64)
@@ -293,15 +305,21 @@ def test_green_kubo_viscosity_independent_of_dt():
     ia, ib = running_integral_at(ra, 0.001), running_integral_at(rb, 0.001)
     da = mwe(ra["green_kubo_dropped_over_eta"])
     db = mwe(rb["green_kubo_dropped_over_eta"])
+    sa = running_integral_at(ra, 0.001, curve="eta_running_dropped")
+    sb = running_integral_at(rb, 0.001, curve="eta_running_dropped")
     print(f"\nGK eta_0/eta_in: dt 5e-4 {a}; dt 2.5e-4 {b}")
     print(f"instantaneous part (t = 0.001): dt 5e-4 {ia}; dt 2.5e-4 {ib}")
-    print(f"part left out: dt 5e-4 {da}; dt 2.5e-4 {db}")
+    print(f"part left out: dt 5e-4 {da}; dt 2.5e-4 {db}; to t = 0.001: {sa}, {sb}")
+    pk = "eta_0_green_kubo_plain_over_eta"
+    print(f"plain estimate: dt 5e-4 {mwe(ra[pk])}; dt 2.5e-4 {mwe(rb[pk])}")
     k = t_sigma(63)
     check_close("GK instantaneous part, dt 5e-4 - 2.5e-4", ia, ib, 0.03, k)
     check_close("GK eta_0/eta_in dt=5e-4", a, FLUID_ETA_OVER_INPUT, 0.05, k)
     check_close("GK eta_0/eta_in dt=2.5e-4", b, FLUID_ETA_OVER_INPUT, 0.05, k)
-    check_close("GK part left out, dt=5e-4", da, 0.0, 0.05, k)
-    check_close("GK part left out, dt=2.5e-4", db, 0.0, 0.05, k)
+    check_close("GK part left out to 0.001, dt=5e-4", sa, 0.0, 0.02, k)
+    check_close("GK part left out to 0.001, dt=2.5e-4", sb, 0.0, 0.02, k)
+    check_close("GK part left out, dt=5e-4", da, 0.0, 0.12, k)
+    check_close("GK part left out, dt=2.5e-4", db, 0.0, 0.12, k)
 
 
 # -- creep ----------------------------------------------------------------------
