@@ -300,10 +300,10 @@ def test_correlator_refuses_a_checkpoint_of_another_shape():
     c.load_state_dict(c.state_dict("gk/0"), "gk/0")
 
 
-def test_green_kubo_estimators_split_the_plain_autocorrelation():
-    """``plain`` = ``causal`` + ``dropped`` at every lag (the causal estimate
-    leaves out ``<R(t) P(0)>`` at t > 0 only), all three share G(0) but
-    ``dropped``, which is zero there; an unknown estimator is refused."""
+@pytest.fixture(scope="module")
+def tiny_green_kubo():
+    """The Green-Kubo sampler of a 3.2 x 3.2 box after 60 production steps
+    in two blocks (lags to 0.005)."""
     from vrheo.measure.green_kubo import GreenKuboSampler
 
     d = {
@@ -322,6 +322,14 @@ def test_green_kubo_estimators_split_the_plain_autocorrelation():
     exp.run_to()
     gk = exp.green_kubo
     assert isinstance(gk, GreenKuboSampler)
+    return gk
+
+
+def test_green_kubo_estimators_split_the_plain_autocorrelation(tiny_green_kubo):
+    """``plain`` = ``causal`` + ``dropped`` at every lag (the causal estimate
+    leaves out ``<R(t) P(0)>`` at t > 0 only), all three share G(0) but
+    ``dropped``, which is zero there; an unknown estimator is refused."""
+    gk = tiny_green_kubo
     t, causal = gk.modulus_blocks(1.0, 5e-4)
     _, plain = gk.modulus_blocks(1.0, 5e-4, estimator="plain")
     _, dropped = gk.modulus_blocks(1.0, 5e-4, estimator="dropped")
@@ -471,30 +479,13 @@ def test_green_kubo_stress_of_a_melt_equals_the_stress_pass():
     assert np.abs(ref).max() > 1.0
 
 
-def test_green_kubo_modulus_by_channel_sums_to_the_modulus():
+def test_green_kubo_modulus_by_channel_sums_to_the_modulus(tiny_green_kubo):
     """``modulus_blocks(by_channel=True)`` splits each block's G(t) into the
     shear channels (2D: (sigma_xx - sigma_yy) / 2 twice, sqrt(2) sigma_xy);
     their sum is the block's G bitwise to round-off, the two diagonal
     channels are equal (they are one series with opposite signs), and
     the split at lag 0 is not trivial."""
-    from vrheo.measure.green_kubo import GreenKuboSampler
-
-    d = {
-        "geometry": {"dim": 2, "l": 3.2, "dx": 0.2},
-        "fluid": FLUID,
-        "run": {"steps": 70, "dt": 5e-4},
-        "measurement": {
-            "equilibration": 10,
-            "sample_every": 5,
-            "green_kubo": True,
-            "green_kubo_blocks": 2,
-            "green_kubo_max_lag": 0.005,
-        },
-    }
-    exp = Experiment(validate_experiment(d))
-    exp.run_to()
-    gk = exp.green_kubo
-    assert isinstance(gk, GreenKuboSampler)
+    gk = tiny_green_kubo
     t, G = gk.modulus_blocks(1.0, 5e-4)
     t2, G_ch = gk.modulus_blocks(1.0, 5e-4, by_channel=True)
     assert G.shape == (2, t.size) and G_ch.shape == (2, t.size, 3)
