@@ -200,12 +200,13 @@ def green_kubo_results(t: ResultTable, exp: Experiment, u: dict[str, str]) -> Cu
     t.put("eta_0_green_kubo_over_eta", m.scaled(1.0 / eta_in), "1",
          "Green-Kubo eta_0 / input eta")  # fmt: skip
     runs = {}
-    for name, what in (("plain", "the plain autocorrelation <P(t) P(0)>"),
-                       ("dropped", "<R(t) P(0)> at t > 0, the part the causal "
-                        "estimator leaves out (zero in expectation)")):  # fmt: skip
+    for name, key, what in (
+        ("plain", "eta_0_green_kubo_plain", "the plain autocorrelation <P(t) P(0)>"),
+        ("dropped", "green_kubo_dropped", "<R(t) P(0)> at t > 0, the part the "
+         "causal estimator leaves out (zero in expectation)"),
+    ):  # fmt: skip
         runs[name] = viscosity_integral(*gk.modulus_blocks(kT, dt, estimator=name))
         e = runs[name][:, -1]
-        key = "eta_0_green_kubo_plain" if name == "plain" else "green_kubo_dropped"
         t.put(key, over_blocks(e), u["viscosity"], f"int_0^t_max of {what}")
         t.put(f"{key}_over_eta", over_blocks(e / eta_in), "1", f"{key} / input eta")
     t_max = float(tl[-1])

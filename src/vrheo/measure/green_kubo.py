@@ -300,8 +300,9 @@ def shear_channels_into(sigma, dim, out):
 SHEAR_NORMALISATION = {2: 4.0, 3: 10.0}
 
 
-#: the Green-Kubo estimators of :meth:`GreenKuboSampler.modulus_blocks`
-ESTIMATORS = ("causal", "plain")
+#: the Green-Kubo estimators of :meth:`GreenKuboSampler.modulus_blocks` (the
+#: last, the part the causal one leaves out, is a check)
+ESTIMATORS = ("causal", "plain", "dropped")
 
 
 class GreenKuboSampler:
@@ -435,10 +436,9 @@ class GreenKuboSampler:
           ``t = 0``), the part the causal estimator leaves out: zero within
           its error, a check of the premise.
         """
-        if estimator not in (*ESTIMATORS, "dropped"):
-            raise ValueError(
-                f"estimator = {estimator!r}: allowed 'causal', 'plain', 'dropped'"
-            )
+        if estimator not in ESTIMATORS:
+            allowed = ", ".join(repr(e) for e in ESTIMATORS)
+            raise ValueError(f"estimator = {estimator!r}: allowed {allowed}")
         norm = self.volume / (SHEAR_NORMALISATION[self.dim] * kT)
         rows, t = [], np.zeros(0)
         for c in self.correlators:
