@@ -126,9 +126,11 @@ def test_newtonian_startup_is_a_step_ci():
 def test_newtonian_startup_is_a_step():
     """80 replicas of 1600 steps (t = 1.24), sampled every 2 steps: eta+ over
     0.03-0.62 against the plateau 0.62-1.24 within 5 %; the plateau against
-    the fluid's eta within 5 % (the documented 3 % is not resolvable at 3 sigma
-    against the reference's own 1 % error; the deviation is recorded in
-    docs/validation.md). Finer windows are printed, not asserted."""
+    the fluid's eta within 5 % (at this length the documented 3 % is not
+    resolvable at 3 sigma against the reference's own 1 % error; 16 longer
+    replicas against 8 Lees-Edwards seeds resolve it:
+    docs/records/newtonian_references/, docs/validation.md "Start-up of
+    shear"). Finer windows are printed, not asserted."""
     seeds = [run_seed(k) for k in range(40)] + [run_seed(1000 + k) for k in range(40)]
     t, S = startup_replicas(seeds, 1600, 2)
     n = S.shape[0]
@@ -361,10 +363,11 @@ def test_newtonian_creep_rate_ci():
 @pytest.mark.slow
 def test_newtonian_creep_rate():
     """4 replicas of 12 000 steps: the settled rate against sigma_0/eta_fluid,
-    each replica's own error pooled (~50 controller times per replica). The
-    documented 3 % is below what 3 sigma resolves (the reference's own 1 %
-    and the runs' 1.5 %), so the test checks 6 % and docs/validation.md
-    records the deviation (-1.9 %)."""
+    each replica's own error pooled (~50 controller times per replica). At
+    this length 3 sigma does not resolve 3 % (the reference's own 1 % and
+    the runs' 1.5 %), so the test checks 6 %; the 3 % is resolved by 16
+    longer replicas against the flow curve of the same box
+    (docs/records/newtonian_references/, docs/validation.md "Creep")."""
     rs = [mwe(creep(12000, 1300, run_seed(610 + k))["creep_rate"]) for k in range(4)]
     r = MeanWithError(
         float(np.mean([x.mean for x in rs])),
