@@ -110,8 +110,15 @@ def alternate(exp: Experiment, chunk: int, chunks: int, profile: bool) -> dict:
     if profile:
         for t in (1, 2):
             stats = pstats.Stats(profs[t]).stats  # type: ignore[attr-defined]
-            kern = sum(v[2] for k, v in stats.items() if k[2] in KERNELS)
+            each = {name: 0.0 for name in KERNELS}
+            for k, v in stats.items():
+                if k[2] in each:
+                    each[k[2]] += v[2]
+            kern = sum(each.values())
             out[f"kernels_s_per_step_{t}"] = kern / n
+            out[f"each_kernel_s_per_step_{t}"] = {
+                name: v / n for name, v in each.items() if v > 0.0
+            }
             out[f"rest_s_per_step_{t}"] = wall[t] / n - kern / n
     return out
 
