@@ -39,19 +39,15 @@ from pathlib import Path
 
 import numba
 
+from bench_examples import EXAMPLES
 from vrheo.experiment.core import Experiment
 from vrheo.io.config import load_experiment, override_steps, validate_experiment
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-#: (example, steps a chunk): chunks of a few tenths of a second
-EXAMPLES = (
-    ("simple_shear.toml", 100),
-    ("planar_extension.toml", 100),
-    ("polymer_solution.toml", 100),
-    ("uniaxial_extension_3d.toml", 4),
-)
+#: steps a chunk (a few tenths of a second): 100, the 3D example fewer
+CHUNK = {"uniaxial_extension_3d.toml": 4}
 
 #: the compiled passes that run in parallel (cProfile names)
 KERNELS = (
@@ -75,7 +71,8 @@ def build(name: str, chunk: int, chunks: int) -> Experiment:
     path = ROOT / "examples" / name
     cfg = load_experiment(path)
     total = 4 * chunk + 2 * chunk * chunks
-    # a trial run's equilibration is half its steps: sample from there on
+    # sampling starts at the equilibration (which a trial run shorter than
+    # it halves): the timed steps come after it
     steps = 2 * total
     cfg = validate_experiment(override_steps(cfg.model_dump(), steps), path.parent)
     with warnings.catch_warnings():
@@ -134,7 +131,8 @@ def main() -> None:
     if numba.config.NUMBA_NUM_THREADS < 2:
         raise SystemExit("bench_threads.py needs NUMBA_NUM_THREADS >= 2")
     rows = []
-    for name, chunk in EXAMPLES:
+    for name, _ in EXAMPLES:  # the examples of bench_examples.py
+        chunk = CHUNK.get(name, 100)
         if args.only not in name:
             continue
         exp = build(name, chunk, args.chunks * (2 if args.breakdown else 1))
